@@ -263,7 +263,9 @@ def disk_map_from_model(model, y, u, *, t0: float = 0.0, n_azimuth: int = 72, qu
         default the model's configured altitude (``model.p0``).
     """
     mr = model.aircraft.main_rotor
-    omega, nb = float(mr.rotor_speed), int(mr.n_blades)
+    speed = getattr(model, "rotor_speed", None)
+    omega = float(speed(p)) if callable(speed) else float(mr.rotor_speed)
+    nb = int(mr.n_blades)
     ts = t0 + (TWO_PI / omega) * np.arange(int(n_azimuth)) / int(n_azimuth)
     n = model.f.size1_in(0)
     if callable(y):

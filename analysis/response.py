@@ -498,12 +498,12 @@ def _rhs(f: ca.Function, jac4: ca.Function | None, scale: np.ndarray, mask: np.n
                         "enable_forward": False, "enable_reverse": False})
 
 
-def _rotor_info(model) -> dict:
+def _rotor_info(model, p=None) -> dict:
     out = {"rotor_speed": None, "n_blades": None, "r_over_R": None, "hub_position_b": None, "controls_data": None}
     ac = getattr(model, "aircraft", None)
     mr = getattr(ac, "main_rotor", None)
     if mr is not None:
-        out["rotor_speed"] = float(mr.rotor_speed)
+        out["rotor_speed"] = _omega(model, p)
         out["n_blades"] = int(mr.n_blades)
         # a model-like object may carry a rotor without the station geometry: then no hub
         # position; an error computing it from geometry that is there propagates
@@ -808,7 +808,7 @@ class Simulator:
             opts["max_step_size"] = float(max_step)
         opts.update(integrator_options or {})
         self.options = MappingProxyType(opts)
-        self._rotor = _rotor_info(model)
+        self._rotor = _rotor_info(model, self.p)
         # One right-hand side for every run and piece: CasADi then reuses its derivative
         # Functions, and a piece's integrator is built in a few hundredths of a second.
         self._progress = _Progress()
@@ -998,11 +998,16 @@ class Simulator:
         r = self.run(y0, u0, inputs, t_final, t0=t0, label=label, **kwargs)
         info = dict(r.info)
         info["start"] = (f"trim at {trim.condition.airspeed_kn:g} kn, H = {trim.harmonics}, "
-                         f"psi_0 = {math.degrees(_omega(self.model) * t0) % 360.0:g} deg")
+                         f"psi_0 = {math.degrees(_omega(self.model, self.p) * t0) % 360.0:g} deg")
         return dataclasses.replace(r, info=info)
 
 
-def _omega(model) -> float:
+def _omega(model, p=None) -> float:
+    """The rotor speed [rad/s] at the parameters ``p`` (a model with the rotor speed as a design
+    parameter, :meth:`helisym.model.assembly.HelicopterModel.rotor_speed`), else the aircraft's."""
+    speed = getattr(model, "rotor_speed", None)
+    if callable(speed):
+        return float(speed(p))
     return float(model.aircraft.main_rotor.rotor_speed)
 
 
@@ -1026,7 +1031,7 @@ def _trim_start(model, trim, t0: float, p_sim) -> tuple[np.ndarray, np.ndarray]:
     if p_model is not None and not np.allclose(np.asarray(trim.p, float), p_model, rtol=1e-12, atol=0):
         raise ValueError(f"the trim's atmosphere p = {np.asarray(trim.p).tolist()} differs from the integrated one "
                          f"{np.asarray(p_model).tolist()}: use Simulator(model, p=trim.p)")
-    psi0 = _omega(model) * float(t0)
+    psi0 = _omega(model, p_model) * float(t0)
     y0 = np.asarray(trim.periodic_state(psi0), dtype=float).ravel()
     return y0, np.asarray(trim.u, dtype=float).ravel()
 

@@ -115,9 +115,16 @@ def _cmd_trim(args) -> int:
     from helisym.trim import FlightCondition, TrimError, trim
 
     check_counts(args)
+    speed = None
+    if args.rotor_speed_pct is not None:
+        from helisym.trim.condition import ROTOR_SPEED_RANGE
+
+        pct = check_number("--rotor-speed-pct", args.rotor_speed_pct, 100 * ROTOR_SPEED_RANGE[0],
+                           100 * ROTOR_SPEED_RANGE[1], "%")
+        speed = _aircraft(args.aircraft).main_rotor.rotor_speed * pct / 100.0
     cond = FlightCondition.from_knots(args.speed, altitude_ft=args.altitude_ft, weight_lb=args.weight_lb,
                                       climb_deg=args.climb_deg, turn_rate_deg_s=args.turn_rate_deg_s,
-                                      lateral=args.lateral)
+                                      lateral=args.lateral, rotor_speed=speed)
     model = model_for_condition(args, cond)
     method = args.method or ("inner_outer" if args.aero == "unsteady" else "simultaneous")
     try:
@@ -130,7 +137,8 @@ def _cmd_trim(args) -> int:
         return 0
     h_ft = model.config.altitude / 0.3048
     print(f"{model.aircraft.name}: trim at {cond.airspeed_kn:.1f} kn, {h_ft:,.0f} ft, {model.aircraft.mass.gross_weight / 4.4482216152605:,.0f} lb "
-          f"({args.aero}, {model.config.n_modes} modes, H = {res.harmonics}, N = {res.n_points}, {res.lateral_mode})")
+          f"({args.aero}, {model.config.n_modes} modes, H = {res.harmonics}, N = {res.n_points}, {res.lateral_mode}"
+          f"{f', Omega {res.omega:.3f} rad/s' if speed is not None else ''})")
     rows = [("collective theta_0", res.controls["theta_0"]), ("longitudinal cyclic theta_1s", res.controls["theta_1s"]),
             ("lateral cyclic theta_1c", res.controls["theta_1c"]), ("tail rotor theta_t", res.controls["theta_t"]),
             ("roll attitude phi", res.attitude["phi"]), ("pitch attitude theta", res.attitude["theta"]),
@@ -145,6 +153,32 @@ def _cmd_trim(args) -> int:
     print(f"  max |residual| {res.max_residual:.1e}; {st.solver} ({st.method}) {st.iterations} iterations, "
           f"{st.total_s:.1f} s")
     return 0
+
+
+def _add_trim_parser(sub) -> None:
+    """The ``helisym trim`` sub-command's options."""
+    t = sub.add_parser("trim", help="trim the helicopter by harmonic balance and print controls and attitudes")
+    t.add_argument("--speed", type=float, required=True, metavar="KN", help="true airspeed [kn]")
+    t.add_argument("--aero", choices=("quasi_steady", "unsteady"), default="quasi_steady",
+                   help="airfoil aerodynamics (default quasi_steady)")
+    t.add_argument("--altitude-ft", type=float, help="ISA altitude [ft] (default 5,250 ft, the seed study's)")
+    t.add_argument("--weight-lb", type=float, help="gross weight [lb] (default: the aircraft's)")
+    t.add_argument("--climb-deg", type=float, default=0.0, help="flight-path angle [deg]")
+    t.add_argument("--turn-rate-deg-s", type=float, default=0.0, help="turn rate [deg/s], positive right")
+    t.add_argument("--rotor-speed-pct", type=float, metavar="PCT",
+                   help="main-rotor speed [%% of nominal] (tail rotor geared; default 100)")
+    t.add_argument("--lateral", choices=("auto", "zero_sideslip", "zero_roll", "coordinated"), default="auto",
+                   help="lateral trim equation (auto: zero sideslip below 50 kn, zero roll above)")
+    t.add_argument("--harmonics", type=int, default=2, help="harmonics of the blade series")
+    t.add_argument("--solver", choices=("ipopt", "newton"), default="newton", help="nonlinear solver")
+    t.add_argument("--method", choices=("simultaneous", "inner_outer"),
+                   help="default: inner_outer for unsteady, simultaneous otherwise")
+    t.add_argument("--n-modes", type=int, default=5, help="blade modes")
+    t.add_argument("--n-aero-stations", type=int, default=32, help="blade-element stations")
+    t.add_argument("--n-unsteady-stations", type=int, default=5, help="unsteady-airfoil stations")
+    t.add_argument("--aircraft", help="aircraft TOML overriding the embedded UH-60A default")
+    t.add_argument("--json", action="store_true", help="machine-readable output")
+    t.set_defaults(func=_cmd_trim)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -188,26 +222,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--overwrite", action="store_true", help="replace existing files")
     c.set_defaults(func=_cmd_codegen)
 
-    t = sub.add_parser("trim", help="trim the helicopter by harmonic balance and print controls and attitudes")
-    t.add_argument("--speed", type=float, required=True, metavar="KN", help="true airspeed [kn]")
-    t.add_argument("--aero", choices=("quasi_steady", "unsteady"), default="quasi_steady",
-                   help="airfoil aerodynamics (default quasi_steady)")
-    t.add_argument("--altitude-ft", type=float, help="ISA altitude [ft] (default 5,250 ft, the seed study's)")
-    t.add_argument("--weight-lb", type=float, help="gross weight [lb] (default: the aircraft's)")
-    t.add_argument("--climb-deg", type=float, default=0.0, help="flight-path angle [deg]")
-    t.add_argument("--turn-rate-deg-s", type=float, default=0.0, help="turn rate [deg/s], positive right")
-    t.add_argument("--lateral", choices=("auto", "zero_sideslip", "zero_roll", "coordinated"), default="auto",
-                   help="lateral trim equation (auto: zero sideslip below 50 kn, zero roll above)")
-    t.add_argument("--harmonics", type=int, default=2, help="harmonics of the blade series")
-    t.add_argument("--solver", choices=("ipopt", "newton"), default="newton", help="nonlinear solver")
-    t.add_argument("--method", choices=("simultaneous", "inner_outer"),
-                   help="default: inner_outer for unsteady, simultaneous otherwise")
-    t.add_argument("--n-modes", type=int, default=5, help="blade modes")
-    t.add_argument("--n-aero-stations", type=int, default=32, help="blade-element stations")
-    t.add_argument("--n-unsteady-stations", type=int, default=5, help="unsteady-airfoil stations")
-    t.add_argument("--aircraft", help="aircraft TOML overriding the embedded UH-60A default")
-    t.add_argument("--json", action="store_true", help="machine-readable output")
-    t.set_defaults(func=_cmd_trim)
+    _add_trim_parser(sub)
 
     from helisym.cli_margins import add_parser as _add_margins_parser
 

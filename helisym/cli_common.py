@@ -60,6 +60,9 @@ def model_for_condition(args, cond):
     ac = _aircraft(args.aircraft)
     if cond.weight is not None:
         ac = ac.replace(mass=dataclasses.replace(ac.mass, gross_weight=cond.weight))
+    if cond.rotor_speed is not None:
+        cond.check_rotor_speed(ac.main_rotor.rotor_speed)
+        ac = ac.at_rotor_speed(cond.rotor_speed)
     opts = {"aero": args.aero, "n_modes": args.n_modes, "n_aero_stations": args.n_aero_stations,
             "n_unsteady_stations": args.n_unsteady_stations}
     if cond.altitude is not None:

@@ -520,9 +520,7 @@ class _Models:
             changes["gross_weight"] = weight_lb * LBF
         ac = ac.replace(mass=dataclasses.replace(mass, **changes))
         if rotor_speed is not None and rotor_speed != ac.main_rotor.rotor_speed:
-            k = rotor_speed / ac.main_rotor.rotor_speed
-            ac = ac.replace(main_rotor=dataclasses.replace(ac.main_rotor, rotor_speed=float(rotor_speed)),
-                            tail_rotor=dataclasses.replace(ac.tail_rotor, rotor_speed=ac.tail_rotor.rotor_speed * k))
+            ac = ac.at_rotor_speed(rotor_speed)
         return ac
 
     def model(self, ac, aero, *, fixed_stabilator=False):

@@ -363,6 +363,13 @@ class Aircraft:
         """A copy with top-level fields replaced (use ``dataclasses.replace`` for nested ones)."""
         return dataclasses.replace(self, **changes)
 
+    def at_rotor_speed(self, rotor_speed: float) -> "Aircraft":
+        """A copy whose main rotor turns at ``rotor_speed`` [rad/s] and whose tail rotor, geared to
+        it, at the same fraction of its own nominal speed (the same aircraft, re-governed)."""
+        k = float(rotor_speed) / self.main_rotor.rotor_speed
+        return self.replace(main_rotor=dataclasses.replace(self.main_rotor, rotor_speed=float(rotor_speed)),
+                            tail_rotor=dataclasses.replace(self.tail_rotor, rotor_speed=self.tail_rotor.rotor_speed * k))
+
 
 def default_aircraft_path() -> Path:
     """Path of the embedded UH-60A-class data file."""

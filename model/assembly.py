@@ -64,14 +64,17 @@ INFLOW_MODELS = ("peters_he", "pitt_peters", "uniform")
 #: by default): the aircraft CG shift in body axes at the fixed reference point (the data's CG,
 #: where every load is taken; ``cg_x`` forward, ``cg_y`` to starboard, ``cg_z`` down [m]), the
 #: stabilator incidence offset (trailing edge down positive [rad], added to the fixed or scheduled
-#: incidence), the tail-rotor cant offset (added to ``tail_rotor.cant`` [rad]) and the gross-weight
-#: offset ``weight`` [N] (the mass added to or taken from the airframe). Weight and CG offsets
+#: incidence), the tail-rotor cant offset (added to ``tail_rotor.cant`` [rad]), the gross-weight
+#: offset ``weight`` [N] (the mass added to or taken from the airframe) and the rotor-speed offset
+#: ``rotor_speed`` [rad/s] (added to ``main_rotor.rotor_speed``; the tail rotor, geared to it,
+#: turns at the same fraction of its own nominal speed; the blade modes stay those of the
+#: build's modal speed, :attr:`ModelConfig.modal_rotor_speed`). Weight and CG offsets
 #: follow the mass rule of a model built at that weight and CG (:func:`airframe_mass`: the
 #: tabulated inertia about the loading's CG kept), so ``FlightCondition(weight=..., cg_station=...)``
 #: on a model that has them as parameters needs no rebuild.
-DESIGN_PARAMETERS = ("cg_x", "cg_y", "cg_z", "stabilator_incidence", "tail_rotor_cant", "weight")
+DESIGN_PARAMETERS = ("cg_x", "cg_y", "cg_z", "stabilator_incidence", "tail_rotor_cant", "weight", "rotor_speed")
 DESIGN_UNITS = {"cg_x": "m", "cg_y": "m", "cg_z": "m", "stabilator_incidence": "rad", "tail_rotor_cant": "rad",
-                "weight": "N"}
+                "weight": "N", "rotor_speed": "rad/s"}
 #: Standard gravity [m/s^2]: weight to mass, as :attr:`helisym.model.aircraft.MassProperties.mass`.
 G0 = 9.80665
 #: The atmosphere block of every model's parameter vector ``p`` (:func:`parameter_layout`).
@@ -112,8 +115,18 @@ class ModelConfig:
     #: axial foreshortening of the blade kinematics: ``"exact"`` (inextensional) or ``"quadratic"``
     #: (the second-order form of the first round, kept to reproduce its spurious trims, #18)
     foreshortening: str = "exact"
+    #: rotor speed at which the blade modes are computed [rad/s] (:func:`helisym.model.blade.modal_analysis`);
+    #: ``None``: the aircraft's nominal ``main_rotor.rotor_speed``. The modal basis of a model that
+    #: has the rotor speed as a parameter, and of a model rebuilt at another speed to compare with it
+    modal_rotor_speed: float | None = None
 
     def __post_init__(self):
+        if self.modal_rotor_speed is not None:
+            w = float(self.modal_rotor_speed)
+            if not (math.isfinite(w) and w > 0.0):
+                raise ValueError(f"modal_rotor_speed: got {self.modal_rotor_speed!r}; expected a finite speed > 0 "
+                                 "[rad/s] or None")
+            object.__setattr__(self, "modal_rotor_speed", w)
         if self.foreshortening not in FORESHORTENING:
             raise ValueError(f"foreshortening must be one of {FORESHORTENING}, got {self.foreshortening!r}")
         design = tuple(self.design or ())
@@ -279,6 +292,16 @@ class HelicopterModel:
         """Names of the entries of ``p`` (:attr:`p0`): ``rho, a_sound`` and the design offsets."""
         return self.parameter_layout.names
 
+    def rotor_speed(self, p=None) -> float:
+        """The main-rotor speed [rad/s] at the parameter vector ``p`` (default :attr:`p0`): the
+        aircraft's ``main_rotor.rotor_speed`` plus the design offset ``rotor_speed`` of a model
+        built with it (``design=("rotor_speed",)``); the blade azimuth is ``psi = Omega t``."""
+        omega = float(self.aircraft.main_rotor.rotor_speed)
+        if "rotor_speed" in self.config.design_names:
+            pv = np.asarray(self.p0 if p is None else p, dtype=float).ravel()
+            omega += float(pv[self.parameter_layout.index("rotor_speed")])
+        return omega
+
     @property
     def n_states(self) -> int:
         """Number of states (218 for the paper configuration)."""
@@ -360,7 +383,8 @@ def _mass_split(aircraft, points, n_blades, r_hub_b):
 def build_model(aircraft=None, *, aero: str = "unsteady", inflow: str = "peters_he", n_modes: int = 5,
                 n_elements: int = 4, n_aero_stations: int = 32, n_unsteady_stations: int = 5,
                 altitude: float = 1600.2, stabilator: str | None = None, design=None,
-                cache: bool | str | _cache.Cache | None = None, foreshortening: str = "exact") -> HelicopterModel:
+                cache: bool | str | _cache.Cache | None = None, foreshortening: str = "exact",
+                modal_rotor_speed: float | None = None) -> HelicopterModel:
     """Build the nonlinear helicopter model.
 
     Parameters
@@ -408,18 +432,15 @@ def build_model(aircraft=None, *, aero: str = "unsteady", inflow: str = "peters_
 
     ac = aircraft if aircraft is not None else load_aircraft()
     cfg = ModelConfig(aero, inflow, n_modes, n_elements, n_aero_stations, n_unsteady_stations, altitude, stabilator,
-                      tuple(design or ()), foreshortening)
+                      tuple(design or ()), foreshortening, modal_rotor_speed)
     mr = ac.main_rotor
     nb = mr.n_blades
-    omega0 = mr.rotor_speed
     big_r = mr.radius
-    modes = modal_analysis(mr, omega0, n_elements=n_elements, n_modes=n_modes)
-    m = modes.n_modes
+    modes = modal_analysis(mr, mr.rotor_speed if cfg.modal_rotor_speed is None else cfg.modal_rotor_speed,
+                           n_elements=n_elements, n_modes=n_modes)
     exact_u = foreshortening == "exact"
     points = beam_points(modes, mr, n_gauss=4, exact_foreshortening=exact_u)
     st = aero_stations(mr, modes, n_aero_stations, n_unsteady_stations, exact_foreshortening=exact_u)
-    n_a = st.r_over_R.size
-    n_u = st.unsteady_r_over_R.size
     r_hub = ac.body_position(mr.hub_station)
     infl = build_inflow(inflow, stations=st.r_over_R, weights=st.weight / big_r, n_blades=nb)
     lay = state_layout(modes.labels, nb, infl.state_names, n_unsteady_stations, aero)
@@ -496,7 +517,8 @@ class _Assembly:
         self.t_bh = hub_frame(mr.shaft_tilt)
         self.r_hub = ac.body_position(mr.hub_station)
         self.phase = mr.swashplate_phase
-        self.tr = _tr.build_tail_rotor(ac, cant_offset="tail_rotor_cant" in self.design)
+        self.speed_design = "rotor_speed" in self.design
+        self.tr = _tr.build_tail_rotor(ac, cant_offset="tail_rotor_cant" in self.design, speed_ratio=self.speed_design)
         self.fus = _fus.build_fuselage(ac)
         self.emp = _emp.build_empennage(ac, schedule=stabilator, incidence_offset="stabilator_incidence" in self.design,
                                         cg_offset=any(d in self.design for d in ("cg_x", "cg_y", "cg_z")))
@@ -513,9 +535,9 @@ class _Assembly:
         # Functions built once.
         self.bmap = bfun.affine.map(nb, "serial")
         self.lam_map = _blade_inflow(infl, stations).map(nb, "serial")
-        self.wind = _hub_wind(self.t_bh, self.r_hub, self.omega0 * self.big_r)
-        self.forcing_w = _forcing_matrix(infl, n_a, nb, self.omega0, self.big_r)
-        self.r_xd, self.r_tau = _inflow_residual_matrices(infl, self.omega0)
+        self.wind = _hub_wind(self.t_bh, self.r_hub)
+        self.forcing_w = _forcing_matrix(infl, n_a, nb, self.big_r)
+        self.r_xd, self.r_tau = _inflow_residual_matrices(infl, self.omega0)   # r_xd at Omega_0 (it is ~ 1/Omega)
         self.couple = _summed_map(_blade_coupling(bfun.affine.sparsity_out("J"), m, nb, n_a, n_u, n_in), nb,
                                   [10], [0, 1, 2, 3, 4, 5])
         self.e_air = _airframe_inertia_matrix(self.m_f, self.c_f, self.i_f)
@@ -528,6 +550,11 @@ class _Assembly:
     def design_value(self, p, name):
         """The design offset ``name`` from ``p`` (``None`` if it is not a design parameter)."""
         return p[self.p_lay.index(name)] if name in self.design else None
+
+    def omega(self, p):
+        """The main-rotor speed [rad/s] at ``p``: the nominal one plus the design offset
+        ``rotor_speed`` of a model that has it (a constant otherwise)."""
+        return self.omega0 + self.design_value(p, "rotor_speed") if self.speed_design else ca.DM(self.omega0)
 
     def airframe_mass(self, p):
         """``(m, m_f, c_f, I_f)`` of :func:`airframe_mass` at ``p``: constants of the build without the
@@ -549,10 +576,10 @@ class _Assembly:
         return self.airframe_mass(p)[2]
 
     # -- pieces shared by f (MX) and the Jacobian glue (SX) -------------------------------------
-    def kinematics(self, y, u, t) -> dict:
+    def kinematics(self, y, u, t, p) -> dict:
         """Blade-frame quantities from the state: multiblade transformation, inflow at the stations
-        (value and sensitivities), blade pitch (SX or MX)."""
-        nb, m, omega0 = self.nb, self.m, self.omega0
+        (value and sensitivities), blade pitch (SX or MX); ``Omega`` the rotor speed at ``p``."""
+        nb, m, omega0 = self.nb, self.m, self.omega(p)
         Y = self.lay.unpack(y)
         vel, omg, att = Y["velocity"], Y["rates"], Y["attitude"]
         psi1 = omega0 * t
@@ -562,7 +589,7 @@ class _Assembly:
         d2tm = -_coleman_second(psi1, nb)
         qm = ca.reshape(Y["rotor_q"], nb, m).T       # (M, N) per mode row, MBC columns
         qmd = ca.reshape(Y["rotor_q_dot"], nb, m).T
-        mu, lam_f, mu_x, mu_y = self.wind(vel, omg)
+        mu, lam_f, mu_x, mu_y = self.wind(vel, omg, omega0 * self.big_r)
         # The inflow states are in hub axes (no wind-axis rotation): the azimuth of the inflow
         # harmonics is the blades' own and its rate is Omega.
         th_k, dth_k = pitch_at_azimuth(u, psi_k, self.phase)
@@ -576,6 +603,7 @@ class _Assembly:
             "mu": mu, "lam_f": lam_f, "mu_x": mu_x, "mu_y": mu_y,
             "inflow": self.lam_map(x=Y["inflow"], psi=psi_k), "theta": th_k, "theta_dot": omega0 * dth_k,
             "x_u": ca.reshape(Y["unsteady"], 8 * self.n_u, nb) if self.unsteady else ca.DM.zeros(8 * self.n_u, nb),
+            "Omega": omega0,
         }
 
     def airframe(self, k, u, p, tau) -> dict:
@@ -583,7 +611,7 @@ class _Assembly:
         vel, omg, Y = k["vel"], k["omg"], k["Y"]
         rho = p[self.i_rho]
         x_in = Y["inflow"]
-        dinfo = self.infl.derivative(x_in, tau, k["mu"], k["lam_f"], self.omega0)
+        dinfo = self.infl.derivative(x_in, tau, k["mu"], k["lam_f"], k["Omega"])
         lam_tot, v_t = dinfo[2], dinfo[3]
         # Longitudinal wake skew for the airframe interference (signed: negative in rearward
         # flight, where the tables' clamp at 0 applies); smooth through hover, unlike |mu|.
@@ -593,15 +621,20 @@ class _Assembly:
         # longitudinal flapping a1f (positive aft tilt) from the first flap mode's cyclic coordinate
         beta_1c = k["qm"][self.i_flap, 1] * self.slope_tip if self.nb >= 3 else 0.0
         a1f = -beta_1c
-        fo = self.fus(v_b=vel, omega_b=omg, rho=rho, lambda_0=lam0, chi=chi, a1f=a1f)
+        # the airframe's wake-interference Functions take lambda_0 over the nominal tip speed
+        # (their wake velocity is lambda_0 Omega_0 R): at another rotor speed, lambda_0 Omega / Omega_0
+        lam_w = lam0 * (k["Omega"] / self.omega0) if self.speed_design else lam0
+        fo = self.fus(v_b=vel, omega_b=omg, rho=rho, lambda_0=lam_w, chi=chi, a1f=a1f)
         extra_e = {} if "stabilator_incidence" not in self.design else {
             "d_incidence": self.design_value(p, "stabilator_incidence")}
         if self.cg_design:
             extra_e["d_cg"] = self.cg_shift(p)
-        eo = self.emp(v_b=vel, omega_b=omg, rho=rho, lambda_0=lam0, chi=chi, a1f=a1f, theta_0=u[0], x_lag=oth[1:3],
+        eo = self.emp(v_b=vel, omega_b=omg, rho=rho, lambda_0=lam_w, chi=chi, a1f=a1f, theta_0=u[0], x_lag=oth[1:3],
                       **extra_e)
-        v_tail_air = self.wake(lam0, chi, a1f)[1]
+        v_tail_air = self.wake(lam_w, chi, a1f)[1]
         extra_t = {} if "tail_rotor_cant" not in self.design else {"d_cant": self.design_value(p, "tail_rotor_cant")}
+        if self.speed_design:
+            extra_t["speed_ratio"] = k["Omega"] / self.omega0
         to = self.tr(v_b=vel, omega_b=omg, rho=rho, theta_t=u[3], lambda_t=oth[0], v_air_b=v_tail_air, **extra_t)
         att = k["att"]
         return {"force": fo["force_b"] + eo["force_b"] + to["force_b"],
@@ -626,20 +659,20 @@ class _Assembly:
         """Everything but the solve (MX): ``E z + r0 = 0`` gives the coupled rates ``z``."""
         nb, n_z, n_in = self.nb, self.n_z, self.n_in
         rho, a_snd = p[self.i_rho], p[self.i_a]
-        k = self.kinematics(y, u, t)
-        li = k["inflow"]
+        k = self.kinematics(y, u, t, p)
+        li, om = k["inflow"], k["Omega"]
         # Blades: value at zero rates and rate Jacobian (rotor.build_blade_functions), once.
-        b0 = self.bmap(q=k["q_b"], q_dot=k["qd_b"], x_u=k["x_u"], psi=k["psi_k"], Omega=self.omega0,
+        b0 = self.bmap(q=k["q_b"], q_dot=k["qd_b"], x_u=k["x_u"], psi=k["psi_k"], Omega=om,
                        theta=k["theta"], theta_dot=k["theta_dot"], vel_b=k["vel"], omega_b=k["omg"], g_b=k["g_b"],
                        lam=li["lam"], lam_u=li["lam_u"], rho=rho, a_sound=a_snd)
         cp = self.couple(out0=b0["out0"], J=b0["J"], tm_k=ca.reshape(k["tm"].T, 1, nb * nb), tm_inv_k=k["tm_inv"],
                          qdd0=k["qdd0_b"], phi=li["phi"], dlam=li["dlam"], phi_u=li["phi_u"], dlam_u=li["dlam_u"],
-                         w_tau=self.forcing_w(k["psi_k"], rho), Omega=self.omega0)
+                         w_tau=self.forcing_w(k["psi_k"], rho, om), Omega=om)
         # Inflow equations (linear in the inflow rates and the forcing).
         x_in = k["Y"]["inflow"]
-        res_in0 = self.infl.residual_hub(x_in, ca.DM.zeros(n_in), cp["tau0"], k["mu_x"], k["mu_y"], k["lam_f"],
-                                         self.omega0)
-        e_in = ca.horzcat(ca.MX(n_in, n_z - n_in), self.r_xd) + ca.mtimes(self.r_tau, cp["E_tau"])
+        res_in0 = self.infl.residual_hub(x_in, ca.DM.zeros(n_in), cp["tau0"], k["mu_x"], k["mu_y"], k["lam_f"], om)
+        r_xd = self.r_xd * (self.omega0 / om) if self.speed_design else self.r_xd
+        e_in = ca.horzcat(ca.MX(n_in, n_z - n_in), r_xd) + ca.mtimes(self.r_tau, cp["E_tau"])
         # Airframe loads and inertia (the inertia is linear in the body accelerations).
         af = self.airframe(k, u, p, cp["tau0"])
         zero3 = ca.DM.zeros(3)
@@ -677,11 +710,11 @@ class _Assembly:
         rep = lambda v: ca.repmat(v, 1, nb)  # noqa: E731
 
         parts = {"q": k["q_b"], "q_dot": k["qd_b"], "q_ddot": qdd_b, "x_u": k["x_u"],
-                 "x_u_dot": ca.DM.zeros(8 * self.n_u, nb), "psi": k["psi_k"], "Omega": rep(ca.DM(self.omega0)),
+                 "x_u_dot": ca.DM.zeros(8 * self.n_u, nb), "psi": k["psi_k"], "Omega": rep(k["Omega"]),
                  "theta": k["theta"], "theta_dot": k["theta_dot"], "vel_b": rep(k["vel"]), "omega_b": rep(k["omg"]),
                  "acc_b": rep(acc), "omega_dot_b": rep(omgd), "g_b": rep(k["g_b"]), "lam": li["lam"],
-                 "lam_dot": _per_blade_times(li["phi"], z_in, nb) + li["dlam"] * self.omega0,
-                 "lam_u": li["lam_u"], "lam_u_dot": _per_blade_times(li["phi_u"], z_in, nb) + li["dlam_u"] * self.omega0,
+                 "lam_dot": _per_blade_times(li["phi"], z_in, nb) + li["dlam"] * k["Omega"],
+                 "lam_u": li["lam_u"], "lam_u_dot": _per_blade_times(li["phi_u"], z_in, nb) + li["dlam_u"] * k["Omega"],
                  "rho": rep(p[self.i_rho]), "a_sound": rep(p[self.i_a])}
         if as_dict:
             return parts
@@ -690,13 +723,13 @@ class _Assembly:
     def residual_from_blades(self, k, u, p, z, b):
         """The residual (layout order; explicit rows at zero ``y_dot``) from the blades' affine
         outputs ``b`` (stacked, one column per blade) at the rates ``z``."""
-        m, n_a, n_mbc, nb = self.m, self.n_a, self.n_mbc, self.nb
+        m, n_a, n_mbc = self.m, self.n_a, self.n_mbc
         res_b, f_b, m_b = b[0:m, :], b[m:m + 3, :], b[m + 3:m + 6, :]
         normal, x_res = b[m + 6:m + 6 + n_a, :], b[m + 6 + n_a:, :]
         rho = p[self.i_rho]
-        tau = self.infl.forcing(normal, k["psi_k"], rho, self.omega0, self.big_r)
+        tau = self.infl.forcing(normal, k["psi_k"], rho, k["Omega"], self.big_r)
         x_in = k["Y"]["inflow"]
-        res_in = self.infl.residual_hub(x_in, z[6 + n_mbc:], tau, k["mu_x"], k["mu_y"], k["lam_f"], self.omega0)
+        res_in = self.infl.residual_hub(x_in, z[6 + n_mbc:], tau, k["mu_x"], k["mu_y"], k["lam_f"], k["Omega"])
         af = self.airframe(k, u, p, tau)
         f_in, m_in = self.inertia(k["vel"], k["omg"], k["g_b"], z[0:3], z[3:6], p)
         res_mbc = ca.mtimes(res_b, k["tm_inv"].T)                              # (M, N) multiblade
@@ -720,7 +753,7 @@ class _Assembly:
         sizes_w = (("y", n), ("u", 4), ("t", 1), ("p", self.n_p), ("z", self.n_z))
         ys, us, ts, ps, zs = (ca.SX.sym(k, s) for k, s in sizes_w)
         w = ca.vertcat(ys, us, ts, ps)
-        k = self.kinematics(ys, us, ts)
+        k = self.kinematics(ys, us, ts, ps)
         beta = self.blade_inputs(k, us, ps, zs)
         n_beta = beta.size1()
         pre_val = ca.Function("assembly_pre", [ys, us, ts, ps, zs], [beta])
@@ -816,13 +849,13 @@ class _Assembly:
 
     def outputs(self, p0):
         y, u, t, p, c, z_sol = self._solution
-        cp, b0 = c["cp"], c["b0"]
+        cp = c["cp"]
         loads = cp["r_body"] + ca.mtimes(cp["E_body"], z_sol)                 # the blades' loads
         tau = cp["tau0"] + ca.mtimes(cp["E_tau"], z_sol)
         # Section quantities from the blades at the solved rates: the unsteady C_l then includes
         # the noncirculatory part driven by the accelerations (alpha_u_dot), which the blades'
         # zero-rate split (b0) leaves out.
-        k = self.kinematics(y, u, t)
+        k = self.kinematics(y, u, t, p)
         parts = self.blade_inputs(k, u, p, z_sol, as_dict=True)
         blades = self.bfun.blade.map(self.nb, "serial")(**{n: parts[n] for n in self.bfun.blade.name_in()})
         # Airframe component loads (about the CG, body axes) at the solved rates, for load and power
@@ -841,19 +874,24 @@ class _Assembly:
             # deficit states carried (rotor.ln_offset_kernel), stacked like the unsteady states. A
             # function of the state and the controls only, kept out of the rate solve so that its
             # Jacobian (the change to Leishman-Nguyen coordinates, analysis/linearize.py) is cheap.
-            nb, ks = self.nb, self.kinematics(ys, us, ts)
-            rep = lambda v: ca.repmat(v, 1, nb)  # noqa: E731
-            off = self.bfun.ln_offset.map(nb, "serial")(
-                q=ks["q_b"], q_dot=ks["qd_b"], psi=ks["psi_k"], Omega=rep(ca.DM(self.omega0)), theta=ks["theta"],
-                vel_b=rep(ks["vel"]), omega_b=rep(ks["omg"]), lam_u=ks["inflow"]["lam_u"])
-            outs.append(off["ln_offset"])
-            outs_p.append(off["ln_offset"])
+            off_of = lambda pp: self._ln_offset(ys, us, ts, pp)  # noqa: E731
+            outs.append(off_of(ca.DM(p0)))
+            outs_p.append(off_of(ps))
             names.append("ln_offset")
         # ln_offset stays outside the call of the rate-solving part (its Jacobian must not go
         # through the blades' rate solve: linearize.ln_offset_functions)
         at_p0 = ca.Function("outputs", [ys, us, ts], outs, ["y", "u", "t"], names)
         outputs_p = ca.Function("outputs_p", [ys, us, ts, ps], outs_p, ["y", "u", "t", "p"], names)
         return at_p0, outputs_p
+
+    def _ln_offset(self, ys, us, ts, ps):
+        """``x - delta`` of the Leishman-Nguyen states (8 n_u, N_b) at ``(y, u, t, p)``."""
+        nb, ks = self.nb, self.kinematics(ys, us, ts, ps)
+        rep = lambda v: ca.repmat(v, 1, nb)  # noqa: E731
+        off = self.bfun.ln_offset.map(nb, "serial")(
+            q=ks["q_b"], q_dot=ks["qd_b"], psi=ks["psi_k"], Omega=rep(ks["Omega"]), theta=ks["theta"],
+            vel_b=rep(ks["vel"]), omega_b=rep(ks["omg"]), lam_u=ks["inflow"]["lam_u"])
+        return off["ln_offset"]
 
 
 #: Linear solver of the coupled rate system (dense, 32 x 32 for the default model) and of the
@@ -916,8 +954,8 @@ def _blade_inflow(infl, st) -> ca.Function:
                        ["lam", "phi", "dlam", "lam_u", "phi_u", "dlam_u"])
 
 
-def _hub_wind(t_bh, r_hub, tip_speed: float) -> ca.Function:
-    """``(V, omega) -> mu, lambda_f, mu_x, mu_y``: the hub's wind in units of ``Omega R`` (SX).
+def _hub_wind(t_bh, r_hub) -> ca.Function:
+    """``(V, omega, Omega R) -> mu, lambda_f, mu_x, mu_y``: the hub's wind in units of the tip speed (SX).
 
     ``mu_x, mu_y`` are the downstream components of the in-plane wind in hub axes (``mu_x > 0`` in
     forward flight, ``psi = 0`` over the tail): the inflow works in hub axes with them
@@ -925,25 +963,25 @@ def _hub_wind(t_bh, r_hub, tip_speed: float) -> ca.Function:
     is undefined. ``mu`` is their magnitude (reported, and in the mass-flow parameter through
     ``mu^2`` only).
     """
-    vel, omg = ca.SX.sym("vel_b", 3), ca.SX.sym("omega_b", 3)
+    vel, omg, tip_speed = ca.SX.sym("vel_b", 3), ca.SX.sym("omega_b", 3), ca.SX.sym("tip_speed")
     v_hub = ca.mtimes(ca.DM(t_bh).T, vel + ca.cross(omg, ca.DM(r_hub)))   # hub velocity, hub axes
     mu = ca.sqrt(v_hub[0] ** 2 + v_hub[1] ** 2 + 1e-8) / tip_speed
     lam_f = -v_hub[2] / tip_speed
     # the air moves past the hub at -v_hub: downstream along +x for forward flight, and the
     # downstream azimuth atan2(-v_y, v_x) (psi increases with the rotation) gives mu_y = -v_y
     mu_x, mu_y = v_hub[0] / tip_speed, -v_hub[1] / tip_speed
-    return ca.Function("hub_wind", [vel, omg], [mu, lam_f, mu_x, mu_y], ["vel_b", "omega_b"],
+    return ca.Function("hub_wind", [vel, omg, tip_speed], [mu, lam_f, mu_x, mu_y], ["vel_b", "omega_b", "tip_speed"],
                        ["mu", "lambda_f", "mu_x", "mu_y"])
 
 
-def _forcing_matrix(infl, n_a: int, nb: int, omega: float, radius: float) -> ca.Function:
-    """``(psi (1, N), rho) -> W`` (n_in, n_a N): the inflow forcing ``tau = W vec(L_sec)`` (linear)."""
+def _forcing_matrix(infl, n_a: int, nb: int, radius: float) -> ca.Function:
+    """``(psi (1, N), rho, Omega) -> W`` (n_in, n_a N): the inflow forcing ``tau = W vec(L_sec)`` (linear)."""
     l_sec = ca.SX.sym("L", n_a, nb)
     psi = ca.SX.sym("psi", 1, nb)
-    rho = ca.SX.sym("rho")
+    rho, omega = ca.SX.sym("rho"), ca.SX.sym("Omega")
     tau = infl.forcing(l_sec, psi, rho, omega, radius)
     w = ca.substitute(ca.jacobian(tau, ca.vec(l_sec)), ca.vec(l_sec), ca.DM.zeros(n_a * nb))
-    return ca.Function("inflow_forcing_matrix", [psi, rho], [w], ["psi", "rho"], ["W"])
+    return ca.Function("inflow_forcing_matrix", [psi, rho, omega], [w], ["psi", "rho", "Omega"], ["W"])
 
 
 def _inflow_residual_matrices(infl, omega: float):

@@ -517,12 +517,18 @@ class PeriodicLinearModel:
         return floquet(lambda t: self.A(om * t), tau, method=method, n_steps=n_steps, **kwargs)
 
 
-def _operating_point(model, trim, method: str, n_psi: int) -> dict[str, Any]:
+def _rotor_speed(model, p) -> float:
+    """The rotor speed [rad/s] at ``p`` (:meth:`helisym.model.assembly.HelicopterModel.rotor_speed`)."""
+    speed = getattr(model, "rotor_speed", None)
+    return float(speed(p)) if callable(speed) else float(model.aircraft.main_rotor.rotor_speed)
+
+
+def _operating_point(model, trim, method: str, n_psi: int, p=None) -> dict[str, Any]:
     from helisym.model.controls import mixing_matrix
 
     op: dict[str, Any] = {"method": method, "n_psi": int(n_psi), "aero": model.config.aero,
                           "n_states_model": int(model.n_states),
-                          "rotor_speed_rad_s": float(model.aircraft.main_rotor.rotor_speed),
+                          "rotor_speed_rad_s": _rotor_speed(model, p),
                           "stick_mixing_rad_per_m": mixing_matrix(model.aircraft.controls).tolist()}
     if trim is not None:
         c = trim.condition
@@ -597,7 +603,7 @@ def periodic_linearization(model, trim=None, *, y_of_psi: Callable | None = None
         raise ValueError(f"method must be 'exact' or 'finite_difference', got {method!r}")
     u = np.asarray(u, float).ravel()
     p = np.asarray(model.p0 if p is None else p, float).ravel()
-    omega = float(model.aircraft.main_rotor.rotor_speed)
+    omega = _rotor_speed(model, p)
     nb = int(model.aircraft.main_rotor.n_blades)
     npsi = int(n_psi or DEFAULT_N_PSI_PER_BLADE * nb)
     if npsi < 1:
@@ -619,7 +625,7 @@ def periodic_linearization(model, trim=None, *, y_of_psi: Callable | None = None
     c_mat[np.arange(c_rows.size), c_rows] = 1.0
     out_lay = layout_from_names(list(outputs), [lay.units[i] for i in c_rows], [lay.groups[i] for i in c_rows])
     families = state_families(model)
-    op0 = _operating_point(model, trim, method, npsi)
+    op0 = _operating_point(model, trim, method, npsi, p)
     blades, quantities = _unsteady_blades(lay)
     psi = 2 * np.pi * np.arange(npsi) / npsi
     if not blades:  # quasi-steady model: nothing per blade, the states are fixed-frame already

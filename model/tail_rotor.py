@@ -164,7 +164,8 @@ def hover_inflow(theta_e, theta_tw, tip_loss: float, lift_slope: float, solidity
     return (-p + math.sqrt(p * p + 8.0 * c)) / 4.0
 
 
-def build_tail_rotor(aircraft, *, name: str = "tail_rotor", cant_offset: bool = False) -> ca.Function:
+def build_tail_rotor(aircraft, *, name: str = "tail_rotor", cant_offset: bool = False,
+                     speed_ratio: bool = False) -> ca.Function:
     """Build the tail-rotor Function (equations T1-T8 of the module docstring).
 
     Parameters
@@ -179,6 +180,10 @@ def build_tail_rotor(aircraft, *, name: str = "tail_rotor", cant_offset: bool = 
         tilted further up for positive values): a design parameter of
         :func:`helisym.model.assembly.build_model` (``design=("tail_rotor_cant",)``). Default
         ``False``: the Function has exactly the inputs below.
+    speed_ratio : bool
+        Add the last input ``speed_ratio`` [-]: the rotor turns at ``speed_ratio`` times
+        ``tail_rotor.rotor_speed`` (geared to the main rotor, whose speed is then a design
+        parameter, ``design=("rotor_speed",)``). Default ``False``.
 
     Returns
     -------
@@ -206,7 +211,9 @@ def build_tail_rotor(aircraft, *, name: str = "tail_rotor", cant_offset: bool = 
     d_cant = ca.SX.sym("d_cant") if cant_offset else None
     axes = tail_rotor_axes(tr.cant + d_cant) if cant_offset else tail_rotor_axes(tr.cant)
     n_t = -axes[2, :].T if cant_offset else -axes[2]
-    omega_r = tr.rotor_speed * tr.radius
+    ratio = ca.SX.sym("speed_ratio") if speed_ratio else 1.0
+    omega_t = tr.rotor_speed * ratio
+    omega_r = omega_t * tr.radius
     area = math.pi * tr.radius**2
     sigma = tr.solidity
     sense = 1.0 if tr.rotation == "top_aft" else -1.0
@@ -232,14 +239,16 @@ def build_tail_rotor(aircraft, *, name: str = "tail_rotor", cant_offset: bool = 
     lam_dot = (c_t / (2.0 * v_t) - lam_t) / tr.inflow_time_constant
     thrust = rho * area * omega_r**2 * c_t
     torque = rho * area * omega_r**2 * tr.radius * c_q
-    power = torque * tr.rotor_speed
+    power = torque * omega_t
     k_b = blockage_factor(mu2, omega_r, tr.blockage, tr.blockage_fade_speed)
     n_t = n_t if cant_offset else ca.DM(n_t)
     force = k_b * thrust * n_t
     moment = ca.cross(ca.DM(r_h), force) - sense * torque * n_t
     return ca.Function(
-        name, [v_b, om, rho, theta_t, lam_t, v_air] + ([d_cant] if cant_offset else []),
+        name, [v_b, om, rho, theta_t, lam_t, v_air] + ([d_cant] if cant_offset else [])
+        + ([ratio] if speed_ratio else []),
         [thrust, torque, power, force, moment, lam_dot, c_t, c_q, ca.sqrt(mu2 + 1e-12), lam, theta_e, beta_0, k_b, v_h],
-        ["v_b", "omega_b", "rho", "theta_t", "lambda_t", "v_air_b"] + (["d_cant"] if cant_offset else []),
+        ["v_b", "omega_b", "rho", "theta_t", "lambda_t", "v_air_b"] + (["d_cant"] if cant_offset else [])
+        + (["speed_ratio"] if speed_ratio else []),
         ["thrust", "torque", "power", "force_b", "moment_b", "lambda_t_dot", "C_T", "C_Q", "mu",
          "lambda", "theta_e", "beta_0", "k_block", "v_hub_b"])

@@ -90,15 +90,17 @@ class TrimCheck:
         return self.status == "ok"
 
 
-def expected_lag(model, torque: float) -> float:
-    """Mean lag hinge angle [rad] of the rigid-lag-hinge closed form for a shaft torque [N m]."""
+def expected_lag(model, torque: float, rotor_speed: float | None = None) -> float:
+    """Mean lag hinge angle [rad] of the rigid-lag-hinge closed form for a shaft torque [N m] at a
+    rotor speed [rad/s] (default the aircraft's nominal one)."""
     from helisym.model.blade import mass_properties
 
     mr = model.aircraft.main_rotor
     e = float(mr.hinge_offset)
     s1 = float(mass_properties(mr).first_moment)
     k = float(mr.blade.lag_spring) if mr.blade.root == "articulated" else 0.0
-    stiff = mr.rotor_speed ** 2 * e * s1 + k
+    omega = mr.rotor_speed if rotor_speed is None else float(rotor_speed)
+    stiff = omega ** 2 * e * s1 + k
     if stiff <= 0.0:
         return math.nan
     return -(torque / mr.n_blades) * (1.0 - e / (_DRAG_CENTRE * mr.radius)) / stiff
@@ -137,9 +139,10 @@ def check_trim(result, *, stability: bool = True) -> TrimCheck:
                          message=(f"the trim flies backwards: its horizontal velocity points aft of the heading "
                                   f"(alpha_F {math.degrees(a):+.1f} deg, pitch {math.degrees(th):+.1f} deg), not "
                                   f"the requested flight at {math.degrees(cond.flight_path_angle):+.1f} deg of climb"))
-    torque = float(system.main_rotor_power()(result.x, result.c)) / system.omega
+    omega = system.rotor_speed(result.c)
+    torque = float(system.main_rotor_power()(result.x, result.c)) / omega
     zeta = _mean_lag(result)
-    zexp = expected_lag(result.model, torque)
+    zexp = expected_lag(result.model, torque, omega)
     lag_deg, exp_deg = math.degrees(zeta), math.degrees(zexp)
     status, message = "ok", ""
     if result.model.aircraft.main_rotor.blade.root == "articulated" and math.isfinite(exp_deg):

@@ -203,7 +203,7 @@ def breakdown(trim, *, n_psi: int = 32, twist_stations: Sequence[float] = (0.75,
     e_v = v_b / v if v > 1e-9 else np.zeros(3)
     drag = {c: float(-forces[c] @ e_v) for c in _AIRFRAME_DRAG}
     drag["airframe"] = sum(drag.values())
-    omega, radius = mr.rotor_speed, mr.radius
+    omega, radius = trim.omega, mr.radius
     v0 = float(mean["induced_inflow"][0]) * omega * radius
     gamma = trim.condition.flight_path_angle
     r_hub = ac.body_position(mr.hub_station)

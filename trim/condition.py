@@ -1,9 +1,10 @@
-"""Flight condition of a trim: airspeed, altitude, weight, CG, turn rate, flight-path angle.
+"""Flight condition of a trim: airspeed, altitude, weight, CG, turn rate, flight-path angle, rotor speed.
 
 All values are SI (``docs/conventions.md``); :meth:`FlightCondition.from_knots` takes the units
 pilots use. The condition is validated on construction: a non-finite value, an airspeed outside
 0..:data:`MAX_AIRSPEED`, an altitude outside the ISA range of :func:`helisym.model.atmosphere.isa`,
-a weight outside 0..:data:`MAX_WEIGHT`, a CG station beyond :data:`MAX_STATION`, a turn rate
+a weight outside 0..:data:`MAX_WEIGHT`, a CG station beyond :data:`MAX_STATION`, a rotor speed
+outside :data:`ROTOR_SPEED_RANGE` of the nominal one (checked by the trim), a turn rate
 beyond :data:`MAX_TURN_RATE`, a flight-path angle of 90 deg or more, or a nonzero flight-path
 angle at zero airspeed (a climb angle needs airspeed: ``V sin gamma`` is the climb rate) raise
 ``ValueError`` naming the field, the value and the expected range (``docs/reliability.md``).
@@ -20,7 +21,7 @@ import math
 from dataclasses import dataclass
 
 __all__ = ["FlightCondition", "KNOT", "FOOT", "POUND_FORCE", "LATERAL_MODES", "LATERAL_SWITCH_SPEED",
-           "MAX_AIRSPEED", "MAX_WEIGHT", "MAX_STATION", "MAX_TURN_RATE"]
+           "MAX_AIRSPEED", "MAX_WEIGHT", "MAX_STATION", "MAX_TURN_RATE", "ROTOR_SPEED_RANGE"]
 
 KNOT = 1852.0 / 3600.0  #: one knot [m/s]
 FOOT = 0.3048  #: one foot [m]
@@ -40,6 +41,10 @@ MAX_STATION = 100.0
 #: Largest |turn rate| accepted [rad/s] (2 rad/s = 115 deg/s: agile pedal turns in hover reach
 #: about 90 deg/s; a standard-rate turn is 3 deg/s).
 MAX_TURN_RATE = 2.0
+#: Rotor speeds accepted, as fractions of the aircraft's nominal one: 50 to 130 %. Turboshaft
+#: helicopters govern within a few per cent (the UH-60A 95-101 %, some variable-speed rotors down to
+#: about 80 %); far outside, the blade modes of the build and the airfoil tables no longer hold.
+ROTOR_SPEED_RANGE = (0.5, 1.3)
 
 
 def _finite(name: str, value, unit: str) -> float:
@@ -75,6 +80,12 @@ class FlightCondition:
         airspeed is zero.
     lateral : {'auto', 'zero_sideslip', 'zero_roll', 'coordinated'}
         Equation closing the lateral trim (see the module docstring and :attr:`lateral_mode`).
+    rotor_speed : float, optional
+        Main-rotor speed ``Omega`` [rad/s] overriding the aircraft's nominal one, > 0 (the trim
+        checks it against :data:`ROTOR_SPEED_RANGE` of the nominal speed); the tail rotor, geared
+        to it, turns at the same fraction of its nominal speed. A model built with the rotor speed
+        as a parameter (``build_model(design=("rotor_speed",))``) takes it without a rebuild, in the
+        blade modes of its build; any other is rebuilt at that speed (modes recomputed).
     """
 
     airspeed: float = 0.0
@@ -84,6 +95,7 @@ class FlightCondition:
     turn_rate: float = 0.0
     flight_path_angle: float = 0.0
     lateral: str = "auto"
+    rotor_speed: float | None = None
 
     def __post_init__(self):
         v = _finite("airspeed", self.airspeed, "m/s")
@@ -134,6 +146,22 @@ class FlightCondition:
         object.__setattr__(self, "flight_path_angle", g)
         if self.lateral not in LATERAL_MODES:
             raise ValueError(f"FlightCondition.lateral: got {self.lateral!r}; expected one of {LATERAL_MODES}")
+        if self.rotor_speed is not None:
+            w = _finite("rotor_speed", self.rotor_speed, "rad/s")
+            if w <= 0.0:
+                raise ValueError(f"FlightCondition.rotor_speed: got {w:.6g} rad/s; expected > 0")
+            object.__setattr__(self, "rotor_speed", w)
+
+    def check_rotor_speed(self, nominal: float) -> None:
+        """Raise ``ValueError`` if :attr:`rotor_speed` lies outside :data:`ROTOR_SPEED_RANGE` of the
+        ``nominal`` speed [rad/s]."""
+        if self.rotor_speed is None:
+            return
+        lo, hi = ROTOR_SPEED_RANGE
+        frac = self.rotor_speed / nominal
+        if not lo <= frac <= hi:
+            raise ValueError(f"FlightCondition.rotor_speed: got {self.rotor_speed:.6g} rad/s, {100 * frac:.1f} % of "
+                             f"the nominal {nominal:.6g} rad/s; expected {100 * lo:.0f}..{100 * hi:.0f} %")
 
     @classmethod
     def from_knots(cls, speed_kn: float, *, altitude_ft: float | None = None, weight_lb: float | None = None,

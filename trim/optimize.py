@@ -24,7 +24,8 @@ Jacobian; the reduced Hessian of the Lagrangian ``L = f - nu^T g + lambda^T R`` 
 at the first iterate from ``n_p`` directional differences of the exact first derivatives
 (:func:`_reduced_hessian`), then by damped BFGS updates from the exact reduced gradients. The step is the solution of the small quadratic
 program in ``p`` (:func:`scipy.optimize.minimize`, SLSQP, on the quadratic model: no trim inside),
-inside a trust region (0.2 rad for angles, a fifth of the parameter's magnitude otherwise; doubled
+inside a trust region (0.2 rad for angles, 5 % of the nominal rotor speed for its offset, a fifth of the
+parameter's magnitude otherwise; doubled
 after a full step that reached it, shrunk with the line search), accepted by a backtracking line
 search on the l1 merit function. The quasi-Newton method in the ``n_p``-dimensional reduced space
 converges superlinearly: a few iterations, each a warm trim and one Jacobian (``n_p`` more at
@@ -45,6 +46,7 @@ import casadi as ca
 import numpy as np
 import scipy.linalg as sla
 
+from helisym.model.assembly import DESIGN_PARAMETERS
 from helisym.trim.condition import FlightCondition
 from helisym.trim.outputs import OUTPUT_LAYOUT, trim_outputs
 from helisym.trim.result import TrimError, TrimResult
@@ -54,9 +56,8 @@ __all__ = ["OptimizationStats", "free_choices", "optimize_trim"]
 
 #: Free parameters that are angles [rad] (trust region 0.2 rad).
 _ANGLES = {"lateral", "flight_path_angle", "stabilator_incidence", "tail_rotor_cant"}
-#: Not a runtime parameter of the model (a rebuild changes it): named in the error.
-_NOT_PARAMETERS = {"rotor_speed": "the rotor speed is fixed at build (aircraft.main_rotor.rotor_speed): "
-                                  "rebuild the model for another one"}
+#: Free parameters with a trust region of their own: the rotor-speed offset, 5 % of the nominal speed.
+_RADIUS_FRACTION = {"rotor_speed": 0.05}
 
 
 @dataclass(frozen=True)
@@ -206,11 +207,9 @@ def _check_free(model, free) -> tuple[str, ...]:
         raise ValueError("free: give the names of the parameters to optimize (a sequence, at least one)")
     choices = free_choices(model)
     for f in free:
-        if f in _NOT_PARAMETERS:
-            raise ValueError(f"free: {f!r}: {_NOT_PARAMETERS[f]}")
         if f not in choices:
             hint = (f" (a design parameter: build the model with build_model(design=({f!r},)))"
-                    if f in ("stabilator_incidence", "tail_rotor_cant", "cg_x", "cg_y", "cg_z", "weight") else "")
+                    if f in DESIGN_PARAMETERS else "")
             raise ValueError(f"free: {f!r} cannot be freed{hint}; choose from {choices}")
     if len(set(free)) != len(free):
         raise ValueError(f"free: a name is repeated in {free}")
@@ -289,8 +288,9 @@ def optimize_trim(model, condition: FlightCondition, *, free: Sequence[str], obj
     p = np.clip(p, p_lo, p_hi)
     tr = _inner(prob, p, c0, start, tol, counter, condition)
     history, rho, kkt, viol, active, secant = [], 0.0, math.inf, math.inf, (), None
-    # trust region of the quadratic model: 0.2 rad for angles, a fifth of the value otherwise
-    radius = np.array([0.2 if f in _ANGLES else 0.2 * max(1.0, abs(v)) for f, v in zip(free, p)])
+    # trust region of the quadratic model: 0.2 rad for angles, 5 % of Omega_0, a fifth of the value otherwise
+    radius = np.array([0.2 if f in _ANGLES else _RADIUS_FRACTION[f] * system.omega if f in _RADIUS_FRACTION
+                       else 0.2 * max(1.0, abs(v)) for f, v in zip(free, p)])
     for it in range(max_iter):
         d = _derivatives(prob, tr, p, c0, sign)
         if _converged_unconstrained(d, p, p_lo, p_hi, prob, opt_tol):

@@ -61,11 +61,9 @@ def grid_outputs(system, z, c):
     mr = ac.main_rotor
     r_hub = ca.DM(ac.body_position(mr.hub_station))
     z_h = ca.DM([-math.sin(mr.shaft_tilt), 0.0, math.cos(mr.shaft_tilt)])
-    Y, _, U, pv = system._grid(z, c)
+    Y, _, U, pv, t_row = system._grid(z, c)
     ni = system.n_instants
-    out = model.outputs_p.map(ni, "serial")(y=Y, u=ca.repmat(U, 1, ni),
-                                            t=ca.DM(np.asarray(system.t_instants).reshape(1, -1)),
-                                            p=ca.repmat(pv, 1, ni))
+    out = model.outputs_p.map(ni, "serial")(y=Y, u=ca.repmat(U, 1, ni), t=t_row, p=ca.repmat(pv, 1, ni))
     f_hub = out["rotor_force_b"]
     m_hub = out["rotor_moment_b"] - ca.cross(ca.repmat(r_hub, 1, ni), f_hub)
     return out, f_hub, m_hub, z_h
@@ -83,7 +81,7 @@ def trim_outputs(system) -> ca.Function:
     ni = system.n_instants
     mean = lambda x: ca.sum2(x) / ni  # noqa: E731  (the instants' mean is the revolution's)
     torque = mean(ca.mtimes(z_h.T, m_hub))
-    power = system.omega * torque
+    power = system._omega(dict(zip(system.condition_layout.names, ca.vertsplit(c)))) * torque
     thrust = -mean(ca.mtimes(z_h.T, f_hub))
     tr_power, tr_thrust = mean(out["tail_rotor_power"]), mean(out["tail_rotor_thrust"])
     # tip flap angle of the reference blade from its Fourier coefficients (linear in z)

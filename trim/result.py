@@ -215,13 +215,14 @@ class TrimResult:
 
     @property
     def omega(self) -> float:
-        """Rotor speed [rad/s]."""
-        return self.system.omega
+        """Rotor speed [rad/s] of the trim (the condition's, on a model with the rotor speed as a
+        design parameter; the aircraft's nominal one otherwise)."""
+        return self.system.rotor_speed(self.c)
 
     @property
     def period(self) -> float:
         """One revolution [s]."""
-        return 2.0 * math.pi / self.system.omega
+        return 2.0 * math.pi / self.omega
 
     def periodic_state(self, psi) -> np.ndarray:
         """The full model state on the trimmed orbit at blade-1 azimuth ``psi`` [rad].
@@ -257,23 +258,23 @@ class TrimResult:
         """
         psi = 2.0 * np.pi * np.arange(n_points) / n_points
         y, yd = self.system.states_at(self.x[:self.system.unknowns.size], self.c, psi)
-        t = psi / self.system.omega
+        t = psi / self.omega
         F = self.model.residual.map(n_points, "serial")
         r = np.asarray(F(y, yd, ca.DM(self.u), ca.DM(t.reshape(1, -1)), ca.DM(self.p)))
         sys_ = self.system
         lay = sys_.states
         W = self.model.aircraft.mass.gross_weight
         mm = float(np.max(np.diag(np.asarray(self.model.modes.modal_mass, float))))
+        om = self.omega
         scales = {"velocity": W, "rates": W * sys_.radius, "attitude": 1.0, "rotor_q": 1.0,
-                  "rotor_q_dot": mm * sys_.omega ** 2, "inflow": sys_.ct_ref, "unsteady": sys_.omega,
-                  "other": sys_.omega}
+                  "rotor_q_dot": mm * om ** 2, "inflow": sys_.ct_ref, "unsteady": om, "other": om}
         return {b.name: float(np.max(np.abs(r[lay.slice(b.name)]))) / scales[b.name] for b in lay.blocks}
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-serializable summary (SI units, plus degrees for the angles)."""
         deg = {k: math.degrees(v) for k, v in {**self.controls, **self.attitude, **self.flow_angles}.items()}
         return {"condition": dataclasses.asdict(self.condition), "airspeed_kn": self.condition.airspeed_kn,
-                "lateral_mode": self.lateral_mode, "controls_rad": dict(self.controls),
+                "rotor_speed_rad_s": self.omega, "lateral_mode": self.lateral_mode, "controls_rad": dict(self.controls),
                 "attitude_rad": dict(self.attitude), "rates_rad_s": dict(self.rates),
                 "flow_angles_rad": dict(self.flow_angles), "angles_deg": deg,
                 "stick_in": self.stick, "stick_percent": self.stick_percent,

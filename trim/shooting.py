@@ -693,7 +693,7 @@ def shooting_trim(model, condition, start=None, *, tol: float = 1e-5, rtol: floa
                          "for them (or trim with helisym.trim, which rebuilds it)")
     system = TrimSystem(model, 2)
     c = system.parameters(condition, design)     # design offsets by name, as helisym.trim(design=...)
-    omega = system.omega
+    omega = system.rotor_speed(c)
     T = 2.0 * np.pi / omega
     lay = model.states
     n = model.n_states

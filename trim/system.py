@@ -50,7 +50,7 @@ from helisym.model.atmosphere import G0, isa
 from helisym.model.controls import STICK_LAYOUT
 from helisym.model.layout import Block, Layout
 from helisym.model.mbc import coleman, coleman_derivative
-from helisym.trim.condition import FlightCondition
+from helisym.trim.condition import ROTOR_SPEED_RANGE, FlightCondition
 from helisym.trim.harmonic import FourierBasis, default_n_points, eliminate_linear
 
 
@@ -164,7 +164,10 @@ class TrimSystem:
         ac = model.aircraft
         mr = ac.main_rotor
         self.n_blades = nb = mr.n_blades
+        #: the nominal rotor speed [rad/s] (the scales of the equations); the condition's is
+        #: :meth:`rotor_speed` (a model with ``design=("rotor_speed",)`` has it as a parameter)
         self.omega = float(mr.rotor_speed)
+        self.speed_design = "rotor_speed" in self.design
         self.radius = float(mr.radius)
         self.harmonics = H = int(harmonics)
         if H < 0:
@@ -264,7 +267,7 @@ class TrimSystem:
         Z = self.unknowns.unpack(z)
         cv = {n: c[i] for i, n in enumerate(self.condition_layout.names)}
         Y, YD, u, pv, aux = self._grid_symbolic(Z, cv, Ab, Au)
-        t_row = ca.DM(self.t_instants.reshape(1, -1))
+        t_row = aux["t"]
         Rg = self.model.residual.map(self.n_instants, "serial")(Y, YD, u, t_row, pv)   # (n_states, ni), ONE call
         r = self._assemble(Rg, aux)
         #: The residual by plain CasADi AD of its graph (reference of the structured Jacobian).
@@ -274,7 +277,7 @@ class TrimSystem:
         self.residual = ca.Function("trim_residual", [z2, c2], [self.reference_residual(z2, c2)], ["z", "c"], ["res"],
                                     {"custom_jacobian": jac, "jac_penalty": 0, "never_inline": True,
                                      "enable_forward": False, "enable_reverse": False})
-        self._grid = ca.Function("trim_grid", [z, c], [Y, YD, u, pv], ["z", "c"], ["y", "y_dot", "u", "p"])
+        self._grid = ca.Function("trim_grid", [z, c], [Y, YD, u, pv, t_row], ["z", "c"], ["y", "y_dot", "u", "p", "t"])
 
     def _assemble(self, Rg, aux):
         """Scaled trim equations from the model residual on the instants ``Rg`` (n_states, ni)."""
@@ -306,12 +309,12 @@ class TrimSystem:
         AD of the mapped graph would differentiate it in chunks of 64 directions, each calling the
         model's Jacobian again (about 2.5 times slower on the 245-unknown system, docs/trim.md).
         """
-        lay, ni, n = self.states, self.n_instants, self.states.size
+        ni, n = self.n_instants, self.states.size
         Rs = ca.MX.sym("R", n, ni)
         r_of_R = self._assemble(Rs, aux)
         S = ca.evalf(ca.jacobian(r_of_R, ca.vec(Rs)))                       # constant, sparse
         jm = self.model.residual.jacobian().map(ni, "serial")
-        JY, JYD, JU, _, JP = jm(Y, YD, u, t_row, pv, ca.MX.zeros(n, ni))    # each (n, ni * cols)
+        JY, JYD, JU, JT, JP = jm(Y, YD, u, t_row, pv, ca.MX.zeros(n, ni))    # each (n, ni * cols)
 
         def blk(J, cols):
             return ca.diagcat(*ca.horzsplit(J, list(range(0, ni * cols + 1, cols))))
@@ -322,6 +325,9 @@ class TrimSystem:
             dR = (ca.mtimes(BY, ca.jacobian(ca.vec(Y), w)) + ca.mtimes(BYD, ca.jacobian(ca.vec(YD), w))
                   + ca.mtimes(BU, ca.repmat(ca.jacobian(u, w), ni, 1))
                   + ca.mtimes(BP, ca.repmat(ca.jacobian(pv, w), ni, 1)))
+            if self.speed_design and w is c:
+                # the instants t_i = psi_i / Omega move with the rotor speed
+                dR += ca.mtimes(blk(JT, 1), ca.jacobian(ca.vec(t_row), w))
             out.append(ca.mtimes(ca.DM(S), dR) + ca.jacobian(r_of_R, w))
         out_res = ca.MX.sym("out_res", r_of_R.sparsity())
         return ca.Function("jac_trim_residual", [z, c, out_res], out, ["z", "c", "out_res"],
@@ -363,8 +369,17 @@ class TrimSystem:
                         "hk,sS,lL->kslShL", E[d], np.eye(R), np.eye(8)).reshape(nb * 8 * R, 8 * R * K)
         return {"blade": Ab, "unsteady": Au}
 
+    def _omega(self, cv):
+        """The rotor speed [rad/s] of the condition values ``cv`` (by name; symbolic or numbers)."""
+        return self.omega + cv["rotor_speed"] if self.speed_design else self.omega
+
+    def rotor_speed(self, c) -> float:
+        """The main-rotor speed [rad/s] of the condition parameters ``c``: the nominal one plus the
+        design offset ``rotor_speed`` of a model that has it."""
+        return float(self._omega(dict(zip(self.condition_layout.names, np.asarray(c, float).ravel()))))
+
     def _grid_symbolic(self, Z, cv, Ab, Au):
-        lay, ni, om = self.states, self.n_instants, self.omega
+        lay, ni, om = self.states, self.n_instants, self._omega(cv)
         M, nb, R = self.n_modes, self.n_blades, self.n_stations
         za = Z["aircraft"]
         A = {n: za[i] for i, n in enumerate(AIRCRAFT_UNKNOWNS)}
@@ -374,7 +389,9 @@ class TrimSystem:
         vel = V * d
         rates = ca.vertcat(A["p"], A["q"], A["r"])
         one = ca.DM.ones(1, ni)
-        heading = cv["turn_rate"] * ca.DM(self.t_instants.reshape(1, -1))
+        # the instants t_i = psi_i / Omega [s] (the rotor speed may be a parameter)
+        t_row = ca.DM(self.basis.psi[:ni].reshape(1, -1)) / om
+        heading = cv["turn_rate"] * t_row
         blade = [ca.reshape(ca.mtimes(_sparse_dm(Ab[k]), Z["blade"]), M * nb, ni) for k in range(3)]
         vals = {"velocity": ca.repmat(vel, 1, ni), "rates": ca.repmat(rates, 1, ni),
                 "attitude": ca.vertcat(A["phi"] * one, A["theta"] * one, heading),
@@ -398,7 +415,7 @@ class TrimSystem:
         # vertical (down) component of the flight direction in earth axes = -sin(gamma)
         d_down = -ca.sin(th) * d[0] + ca.sin(phi) * ca.cos(th) * d[1] + ca.cos(phi) * ca.cos(th) * d[2]
         flight_path = d_down + ca.sin(cv["flight_path_angle"])
-        return Y, YD, u, pv, {"lateral": lateral, "flight_path": flight_path}
+        return Y, YD, u, pv, {"lateral": lateral, "flight_path": flight_path, "t": t_row}
 
     def main_rotor_power(self) -> ca.Function:
         """``(z, c) -> P`` [W]: main-rotor shaft power averaged over the revolution (symbolic).
@@ -414,7 +431,8 @@ class TrimSystem:
             # at the condition's density (the trim's p), not the model's configured altitude
             _, _, m_hub, z_h = grid_outputs(self, z, c)
             torque = ca.sum2(ca.mtimes(z_h.T, m_hub)) / self.n_instants
-            self._power = ca.Function("main_rotor_power", [z, c], [self.omega * torque], ["z", "c"], ["P"])
+            om = self._omega(dict(zip(self.condition_layout.names, ca.vertsplit(c))))
+            self._power = ca.Function("main_rotor_power", [z, c], [om * torque], ["z", "c"], ["P"])
         return self._power
 
     # -- numeric helpers ----------------------------------------------------------------------
@@ -437,6 +455,12 @@ class TrimSystem:
                                  "not both")
             # the condition's weight on a model with the weight as a parameter: no rebuild
             d["weight"] = float(condition.weight) - self.model.aircraft.mass.gross_weight
+        if "rotor_speed" in d and condition.rotor_speed is not None:
+            if "rotor_speed" in (design or {}):
+                raise ValueError("give the rotor speed once: FlightCondition(rotor_speed=...) or "
+                                 "design={'rotor_speed': ...}, not both")
+            # the condition's rotor speed on a model with it as a parameter: no rebuild
+            d["rotor_speed"] = float(condition.rotor_speed) - self.omega
         cg_names = [k for k in CG_DESIGN if k in d]
         if cg_names and condition.cg_station is not None:
             twice = [k for k in cg_names if k in (design or {})]
@@ -452,6 +476,12 @@ class TrimSystem:
             if not math.isfinite(v):
                 raise ValueError(f"design[{k!r}]: expected a finite offset, got {v!r}")
             d[k] = v
+        if "rotor_speed" in d:
+            lo, hi = ROTOR_SPEED_RANGE
+            frac = (self.omega + d["rotor_speed"]) / self.omega
+            if not lo <= frac <= hi:
+                raise ValueError(f"rotor_speed: an offset of {d['rotor_speed']:+.6g} rad/s gives {100 * frac:.1f} % of "
+                                 f"the nominal {self.omega:.6g} rad/s; expected {100 * lo:.0f}..{100 * hi:.0f} %")
         parts = {"flight": [condition.airspeed, condition.turn_rate, condition.flight_path_angle],
                  "atmosphere": [atm.density, atm.speed_of_sound], "lateral": lat}
         if self.design:
@@ -500,7 +530,7 @@ class TrimSystem:
         A = dict(zip(AIRCRAFT_UNKNOWNS, Z["aircraft"]))
         al, be = A["alpha_F"], A["beta_F"]
         vel = cv["airspeed"] * np.array([math.cos(al) * math.cos(be), math.sin(be), math.sin(al) * math.cos(be)])
-        om = self.omega
+        om = self._omega(cv)
         M, nb, R = self.n_modes, self.n_blades, self.n_stations
         bl = [(maps["blade"][k] @ Z["blade"]).reshape(M * nb, n, order="F") for k in range(3)]
         lay = self.states
@@ -581,7 +611,7 @@ class TrimSystem:
         W = self.gross_weight(c)
         rho = c[self.condition_layout.index("rho")]
         area = math.pi * self.radius ** 2
-        vt = self.omega * self.radius
+        vt = self.rotor_speed(c) * self.radius
         V = condition.airspeed
         ct = W / (rho * area * vt ** 2)
         mu = V * math.cos(condition.flight_path_angle) / vt
@@ -631,7 +661,8 @@ class TrimSystem:
             power = (1.15 * W * lam_i * vt + rho * area * vt ** 3 * mr.solidity * 0.009 / 8.0 * (1.0 + 4.65 * mu ** 2)
                      + drag * V + W * V * math.sin(condition.flight_path_angle))
             # clipped to +-10 deg: beyond any trim (the UH-60A reaches -6 deg at 160 kn)
-            zeta = float(np.clip(expected_lag(self.model, max(power, 0.0) / self.omega), -0.175, 0.175))
+            zeta = float(np.clip(expected_lag(self.model, max(power, 0.0) / self.rotor_speed(c), self.rotor_speed(c)),
+                                 -0.175, 0.175))
             root_vp = modes.shapes([modes.root_radius / modes.radius]).v_r[0]
             j = lag[0]
             if math.isfinite(zeta) and abs(root_vp[j]) > 0:
@@ -644,29 +675,37 @@ class TrimSystem:
 
 
 def _model_for(model, condition: FlightCondition):
-    """The model with the condition's weight / CG (rebuilt only if they differ).
+    """The model with the condition's weight / CG / rotor speed (rebuilt only if they differ).
 
-    A model built with the weight or the CG as parameters (``build_model(design=("weight",
-    "cg_x", "cg_y", "cg_z"))``) is not rebuilt for them: :meth:`TrimSystem.parameters` sets their
-    offsets from the condition. A CG that moves along an axis without its parameter rebuilds.
+    A model built with the weight, the CG or the rotor speed as parameters (``build_model(
+    design=("weight", "cg_x", "cg_y", "cg_z", "rotor_speed"))``) is not rebuilt for them:
+    :meth:`TrimSystem.parameters` sets their offsets from the condition. A CG that moves along an
+    axis without its parameter rebuilds; so does another rotor speed without its parameter (main
+    and tail rotor at the same fraction of their nominal speeds, blade modes at the new speed).
     """
     ac = model.aircraft
     mass = ac.mass
     changes = {}
     design = tuple(getattr(model.config, "design", None) or ())
+    omega0 = float(ac.main_rotor.rotor_speed)
+    condition.check_rotor_speed(omega0)
+    speed = condition.rotor_speed
+    new_speed = speed is not None and speed != omega0 and "rotor_speed" not in design
     if condition.weight is not None and condition.weight != mass.gross_weight and "weight" not in design:
         changes["gross_weight"] = condition.weight
     if condition.cg_station is not None:
         shift = ac.body_position(condition.cg_station)
         if any(s != 0.0 and k not in design for k, s in zip(CG_DESIGN, shift)):
             changes["cg_station"] = tuple(condition.cg_station)
-    if not changes:
+    if not changes and not new_speed:
         return model
     from helisym.model.assembly import build_model
 
-    new_ac = ac.replace(mass=dataclasses.replace(mass, **changes))
+    new_ac = ac.replace(mass=dataclasses.replace(mass, **changes)) if changes else ac
+    if new_speed:
+        new_ac = new_ac.at_rotor_speed(speed)
     cfg = model.config
     return build_model(new_ac, aero=cfg.aero, inflow=cfg.inflow, n_modes=cfg.n_modes, n_elements=cfg.n_elements,
                        n_aero_stations=cfg.n_aero_stations, n_unsteady_stations=cfg.n_unsteady_stations,
                        altitude=cfg.altitude, stabilator=cfg.stabilator, design=cfg.design,
-                       foreshortening=cfg.foreshortening)
+                       foreshortening=cfg.foreshortening, modal_rotor_speed=cfg.modal_rotor_speed)

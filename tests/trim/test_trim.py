@@ -106,7 +106,8 @@ def test_periodic_state_is_consistent(qs, qs_systems):
     cond = FlightCondition.from_knots(100.0)
     c = S.parameters(cond)
     z = S.initial_guess(cond) + 0.05 * np.random.default_rng(1).standard_normal(S.unknowns.size)
-    Y, YD, u, p = (np.asarray(a) for a in S._grid(z, c))
+    Y, YD, u, p, t = (np.asarray(a) for a in S._grid(z, c))
+    np.testing.assert_allclose(t.ravel(), S.t_instants, rtol=1e-15, atol=0)
     y, yd = S.states_at(z, c, S.basis.psi[:S.n_instants])
     assert np.abs(Y - y).max() < 1e-13 and np.abs(YD - yd).max() < 1e-13
     # rate consistency by central differences in psi (d/dt = Omega d/dpsi)

@@ -136,7 +136,7 @@ def test_maximum_airspeed_at_a_power_limit(model):
 def test_clear_errors(model, design_model, cruise):
     with pytest.raises(ValueError, match="cannot be freed.*build_model\\(design=\\('stabilator_incidence',\\)\\)"):
         trim(model, cruise, free=("stabilator_incidence",), objective="total_power")
-    with pytest.raises(ValueError, match="rotor speed is fixed at build"):
+    with pytest.raises(ValueError, match="cannot be freed.*build_model\\(design=\\('rotor_speed',\\)\\)"):
         trim(model, cruise, free=("rotor_speed",), objective="total_power")
     with pytest.raises(ValueError, match="unknown output 'power'"):
         trim(model, cruise, free=("lateral",), objective="power")
