@@ -1,0 +1,218 @@
+"""Model core speed (issue #13): f and df/dy against a same-size reference, in one run.
+
+Usage::
+
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/model_core_bench.py [--compile] [--simulate]
+        [--aero unsteady] [--rounds 7]
+
+For the default 218-state model (or ``--aero quasi_steady``) and the reference right-hand side of
+the same size that this benchmark contains (``benchmarks/reference_model.py``: 218 states in the
+same groups, the cheapest arrangement of the same work), it reports
+
+- **operations**: SX-equivalent instructions of ``f`` (every called Function expanded, a map
+  counted once per call, the linear solve of the coupled rates not counted), split by subsystem
+  (blade structure at the Gauss points, airfoil stations, unsteady stations, inflow, airframe,
+  glue), against the reference's;
+- **f and df/dy in the VM**: medians and ranges of ``--rounds`` rounds, the two models timed
+  alternately in each round (same machine state), and the same-run ratio; df/dy is the model's
+  structured Jacobian (``f.jacobian()`` with its nominal output) and its cost in evaluations of f;
+  the Jacobian's nonzeros and density;
+- with ``--compile``: the C of f and of df/dy (bytes, and how much of it is numeric constants),
+  ``gcc -O1`` compile time, and the compiled f and df/dy, both models, with the ratio;
+- with ``--simulate``: the real-time factor of 10 s of free flight after a lateral stick step from
+  the hover trim (VM; compiled as well with ``--compile``).
+
+The load average is printed at the start and the end: the machine is shared, timings vary with it.
+"""
+from __future__ import annotations
+
+import argparse
+import collections
+import os
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import casadi as ca  # noqa: E402
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from reference_model import build_reference  # noqa: E402
+from timing import fmt, median_time  # noqa: E402
+
+from helisym.model.assembly import build_model  # noqa: E402
+
+U0 = np.radians([17.0, 1.0, -0.5, 14.0])
+#: subsystems of the operation count: the first pattern that a called Function's name matches
+CATEGORIES = (("blade structure (Gauss points)", r"structure_point"), ("airfoil stations", r"aero_station"),
+              ("unsteady stations", r"unsteady_station"), ("inflow", r"inflow|forcing|peters_he|pitt|uniform"),
+              ("airframe", r"fuselage|empennage|tail_rotor|wake|hub_wind"))
+
+
+GLUE = "glue (frames, kinematics, multiblade, coupling)"
+
+
+def category(name: str) -> str:
+    for label, pat in CATEGORIES:
+        if re.search(pat, name):
+            return label
+    return GLUE
+
+
+def operation_count(fun: ca.Function) -> tuple[int, dict]:
+    """SX-equivalent instructions of ``fun`` and their split by :data:`CATEGORIES` (exclusive: a
+    called Function's instructions count under its own subsystem, or its caller's if it has none)."""
+    split = collections.Counter()
+
+    def walk(f, cat, mult):
+        own = category(f.name())
+        cat = own if own != GLUE else cat
+        cls = f.class_name()
+        if cls == "Map":
+            info = f.info()
+            walk(info["f"], cat, mult * int(info["n"]))
+        elif cls in ("SXFunction", "MXFunction"):
+            for k in range(f.n_instructions()):
+                if f.instruction_id(k) == ca.OP_CALL:
+                    if cls == "MXFunction":
+                        walk(f.instruction_MX(k).which_function(), cat, mult)
+                else:
+                    split[cat] += mult
+        else:                                   # linear solves, switches: their own kernels, not counted
+            split[f"not counted: {cls}"] += 0
+
+    walk(fun, GLUE, 1)
+    return sum(split.values()), dict(split)
+
+
+def sample_state(model, seed=0):
+    rng = np.random.default_rng(seed)
+    y = np.zeros(model.n_states)
+    names = model.states.names
+    if "a_1^0" in names:
+        y[names.index("a_1^0")] = 0.05
+    y[0] = 40.0
+    grp = np.array(model.states.groups)
+    return y + 0.2 * rng.normal(size=y.size) * np.where(grp == "rigid_body", 1.0, 0.05)
+
+
+def interleaved(fns: dict, rounds: int) -> dict:
+    """Median and range of each callable's time over ``rounds`` rounds, alternating within a round."""
+    samples = {k: [] for k in fns}
+    for _ in range(rounds):
+        for k, fn in fns.items():
+            samples[k].append(median_time(fn, repeats=3, min_time=0.05, max_total=5.0))
+    return {k: (statistics.median(v), min(v), max(v)) for k, v in samples.items()}
+
+
+def _jacobians(model, ref):
+    ys = ca.MX.sym("y", model.n_states)
+    fy = model.f(ys, U0, 0.013)
+    jac = ca.Function("jac_helisym", [ys], [ca.cse(ca.jacobian(fy, ys))])
+    f_h = ca.Function("f_helisym", [ys], [fy])
+    ysx = ca.SX.sym("y", ref.size1_in(0))
+    fr = ref(ysx, U0, 0.013)
+    f_r = ca.Function("f_reference", [ysx], [fr])
+    jac_r = ca.Function("jac_reference", [ysx], [ca.jacobian(fr, ysx)])
+    return f_h, jac, f_r, jac_r
+
+
+def compiled(fun: ca.Function, workdir: str) -> dict:
+    """Generate C for ``fun``, compile with gcc -O1, load; sizes and times."""
+    cg = ca.CodeGenerator(f"{fun.name()}.c", {"with_header": False})
+    cg.add(fun)
+    t0 = time.perf_counter()
+    path = cg.generate(workdir + os.sep)
+    gen = time.perf_counter() - t0
+    text = open(path).read()
+    consts = sum(len(m) for m in re.findall(r"static const casadi_real [^;]*;", text))
+    lib = os.path.join(workdir, f"{fun.name()}.so")
+    t0 = time.perf_counter()
+    subprocess.run(["gcc", "-O1", "-shared", "-fPIC", path, "-o", lib, "-lm"], check=True)
+    cc = time.perf_counter() - t0
+    return {"c_bytes": len(text), "const_bytes": consts, "gen_s": gen, "gcc_s": cc,
+            "fun": ca.external(fun.name(), lib)}
+
+
+def simulate_rtf(model, functions=None, duration: float = 10.0) -> float:
+    from helisym.analysis.inputs import step
+    from helisym.analysis.response import simulate
+    from helisym.trim import FlightCondition, trim
+
+    tr = trim(model, FlightCondition.from_knots(0.0))
+    t0 = time.perf_counter()
+    simulate(model, tr, step("delta_lat", 1.0, 0.25, ramp=0.1, units="in"), duration, outputs=False,
+             progress=False, functions=functions)
+    return duration / (time.perf_counter() - t0)
+
+
+def _load() -> str:
+    try:
+        return " ".join(open("/proc/loadavg").read().split()[:3])
+    except OSError:
+        return "n/a"
+
+
+def report_ops(model, ref) -> None:
+    total, split = operation_count(model.reference_functions["f_p"])
+    r_total, _ = operation_count(ref)
+    print(f"operations of f: helisym {total:,}, reference {r_total:,} (ratio {total / r_total:.1f})")
+    for k, v in sorted(split.items(), key=lambda kv: -kv[1]):
+        print(f"   {v:>9,}  {100 * v / total:5.1f} %  {k}")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--aero", default="unsteady", choices=("unsteady", "quasi_steady"))
+    ap.add_argument("--rounds", type=int, default=7, help="alternating timing rounds (medians, ranges)")
+    ap.add_argument("--compile", action="store_true", help="also generate, compile (gcc -O1) and time the C")
+    ap.add_argument("--simulate", action="store_true", help="also the real-time factor of 10 s of flight")
+    args = ap.parse_args(argv)
+    print(f"load average at start: {_load()} (2 cores)")
+    model = build_model(aero=args.aero)
+    ref = build_reference()
+    print(f"helisym {model.n_states} states ({args.aero}); reference {ref.size1_in(0)} states")
+    report_ops(model, ref)
+    f_h, jac, f_r, jac_r = _jacobians(model, ref)
+    y0 = sample_state(model)
+    for name, j in (("helisym", jac), ("reference", jac_r)):
+        sp = j.sparsity_out(0)
+        print(f"df/dy {name}: {sp.nnz():,} nonzeros, density {sp.nnz() / (sp.size1() * sp.size2()):.1%}")
+    t = interleaved({"f helisym": lambda: f_h(y0), "f reference": lambda: f_r(y0),
+                     "df/dy helisym": lambda: jac(y0), "df/dy reference": lambda: jac_r(y0)}, args.rounds)
+    for k, (med, lo, hi) in t.items():
+        print(f"   {k:18s} {fmt(med):>9s}  (range {fmt(lo)} - {fmt(hi)})")
+    print(f"   f: helisym / reference {t['f helisym'][0] / t['f reference'][0]:.2f}; df/dy: "
+          f"{t['df/dy helisym'][0] / t['df/dy reference'][0]:.2f}; df/dy in f evaluations: helisym "
+          f"{t['df/dy helisym'][0] / t['f helisym'][0]:.1f}, reference {t['df/dy reference'][0] / t['f reference'][0]:.1f}")
+    if args.compile:
+        with tempfile.TemporaryDirectory(prefix="helisym-core-bench-") as wd:
+            libs = {k: compiled(fn, wd) for k, fn in (("f helisym", f_h), ("df/dy helisym", jac),
+                                                       ("f reference", f_r), ("df/dy reference", jac_r))}
+            for k, c in libs.items():
+                print(f"   C of {k:16s} {c['c_bytes'] / 1e6:6.2f} MB ({c['const_bytes'] / 1e6:.2f} MB constants), "
+                      f"generated {c['gen_s']:.1f} s, gcc -O1 {c['gcc_s']:.1f} s")
+            tc = interleaved({k: (lambda c=c: c["fun"](y0)) for k, c in libs.items()}, args.rounds)
+            for k, (med, lo, hi) in tc.items():
+                err = float(np.max(np.abs(np.array(libs[k]["fun"](y0)) - np.array(
+                    {"f helisym": f_h, "df/dy helisym": jac, "f reference": f_r, "df/dy reference": jac_r}[k](y0)))))
+                print(f"   compiled {k:18s} {fmt(med):>9s}  (range {fmt(lo)} - {fmt(hi)}; max |C - VM| {err:.1e})")
+            print(f"   compiled f: helisym / reference {tc['f helisym'][0] / tc['f reference'][0]:.2f}; df/dy: "
+                  f"{tc['df/dy helisym'][0] / tc['df/dy reference'][0]:.2f}")
+    if args.simulate:
+        print(f"10 s of flight, VM: real-time factor {simulate_rtf(model):.2f}")
+        if args.compile:
+            from helisym.analysis.response import compile_rhs
+
+            print(f"10 s of flight, compiled: real-time factor {simulate_rtf(model, compile_rhs(model)):.2f}")
+    print(f"load average at the end: {_load()}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
