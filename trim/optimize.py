@@ -50,7 +50,7 @@ from helisym.model.assembly import DESIGN_PARAMETERS
 from helisym.trim.condition import FlightCondition
 from helisym.trim.outputs import OUTPUT_LAYOUT, trim_outputs
 from helisym.trim.result import TrimError, TrimResult
-from helisym.trim.system import CONTROL_NAMES, FREE_PARAMETERS, TrimSystem, _model_for
+from helisym.trim.system import AIRCRAFT_UNKNOWNS, CONTROL_NAMES, FREE_PARAMETERS, TrimSystem, _model_for
 
 __all__ = ["OptimizationStats", "free_choices", "optimize_trim"]
 
@@ -209,7 +209,10 @@ def _check_free(model, free) -> tuple[str, ...]:
     for f in free:
         if f not in choices:
             hint = (f" (a design parameter: build the model with build_model(design=({f!r},)))"
-                    if f in DESIGN_PARAMETERS else "")
+                    if f in DESIGN_PARAMETERS else
+                    f" ({f!r} is a trim unknown, fixed by the equilibrium equations: bound it with constraints="
+                    f"{{{f!r}: (lower, upper)}} or optimize it as the objective; 'lateral' releases roll and sideslip)"
+                    if f in AIRCRAFT_UNKNOWNS else "")
             raise ValueError(f"free: {f!r} cannot be freed{hint}; choose from {choices}")
     if len(set(free)) != len(free):
         raise ValueError(f"free: a name is repeated in {free}")

@@ -138,6 +138,8 @@ def test_clear_errors(model, design_model, cruise):
         trim(model, cruise, free=("stabilator_incidence",), objective="total_power")
     with pytest.raises(ValueError, match="cannot be freed.*build_model\\(design=\\('rotor_speed',\\)\\)"):
         trim(model, cruise, free=("rotor_speed",), objective="total_power")
+    with pytest.raises(ValueError, match="'theta' is a trim unknown, fixed by the equilibrium.*constraints"):
+        trim(model, cruise, free=("theta",), objective="total_power")
     with pytest.raises(ValueError, match="unknown output 'power'"):
         trim(model, cruise, free=("lateral",), objective="power")
     with pytest.raises(ValueError, match="bounds: \\['airspeed'\\] are not free"):
