@@ -9,8 +9,10 @@ For the default 218-state model (or ``--aero quasi_steady``) and the reference r
 the same size that this benchmark contains (``benchmarks/reference_model.py``: 218 states in the
 same groups, the cheapest arrangement of the same work), it reports
 
-- **operations**: SX-equivalent instructions of ``f`` (every called Function expanded, a map
-  counted once per call, the linear solve of the coupled rates not counted), split by subsystem
+- **operations**: SX-equivalent arithmetic of ``f`` (every called Function followed, a map counted
+  once per call, an MX matrix product as the SX product of its operands; the linear solve of the
+  coupled rates and the airfoil-table spline calls, reported as a number of calls, not counted),
+  split by subsystem
   (blade structure at the Gauss points, airfoil stations, unsteady stations, inflow, airframe,
   glue), against the reference's;
 - **f and df/dy in the VM**: medians and ranges of ``--rounds`` rounds, the two models timed
@@ -64,10 +66,38 @@ def category(name: str) -> str:
     return GLUE
 
 
-def operation_count(fun: ca.Function) -> tuple[int, dict]:
-    """SX-equivalent instructions of ``fun`` and their split by :data:`CATEGORIES` (exclusive: a
-    called Function's instructions count under its own subsystem, or its caller's if it has none)."""
-    split = collections.Counter()
+#: MX operations that move or reshape data without arithmetic (no cost in the count)
+_STRUCTURAL = {getattr(ca, k) for k in ("OP_GETNONZEROS", "OP_RESHAPE", "OP_TRANSPOSE", "OP_HORZCAT", "OP_VERTCAT",
+                                        "OP_DIAGCAT", "OP_CONST", "OP_INPUT", "OP_OUTPUT", "OP_CALL", "OP_HORZREPMAT",
+                                        "OP_HORZREPSUM", "OP_SETNONZEROS", "OP_ADDNONZEROS", "OP_PROJECT",
+                                        "OP_HORZSPLIT", "OP_VERTSPLIT", "OP_SUBREF", "OP_SUBASSIGN", "OP_PARAMETER",
+                                        "OP_DIAGSPLIT", "OP_GETNONZEROS_PARAM") if hasattr(ca, k)}
+_SKIP_SX = {ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST, ca.OP_PARAMETER, ca.OP_CALL}
+
+
+def _mx_cost(x) -> int:
+    """SX-equivalent arithmetic of one MX instruction: a matrix product as the SX product of its
+    operands (constants with their values and zeros), any other operation one per nonzero."""
+    if x.op() != ca.OP_MTIMES:
+        return x.nnz()
+    ops, syms = [], []
+    for k, d in enumerate((x.dep(0), x.dep(1), x.dep(2))):
+        if d.is_constant():
+            ops.append(ca.SX(ca.DM(ca.evalf(d))))
+        else:
+            s = ca.SX.sym(f"d{k}", d.sparsity())
+            ops.append(s)
+            syms.append(s)
+    g = ca.Function("mtimes_cost", syms, [ops[0] + ca.mtimes(ops[1], ops[2])])
+    return sum(1 for k in range(g.n_instructions()) if g.instruction_id(k) not in _SKIP_SX)
+
+
+def operation_count(fun: ca.Function) -> tuple[int, dict, int]:
+    """SX-equivalent arithmetic of ``fun``, its split by :data:`CATEGORIES` (exclusive: a called
+    Function's operations count under its own subsystem, or its caller's if it has none) and the
+    number of calls of opaque Functions (airfoil-table splines) inside the SX kernels. MX glue is
+    costed per instruction (:func:`_mx_cost`); linear solves and switches are not counted."""
+    split, opaque = collections.Counter(), [0]
 
     def walk(f, cat, mult):
         own = category(f.name())
@@ -76,18 +106,25 @@ def operation_count(fun: ca.Function) -> tuple[int, dict]:
         if cls == "Map":
             info = f.info()
             walk(info["f"], cat, mult * int(info["n"]))
-        elif cls in ("SXFunction", "MXFunction"):
+        elif cls == "SXFunction":
             for k in range(f.n_instructions()):
-                if f.instruction_id(k) == ca.OP_CALL:
-                    if cls == "MXFunction":
-                        walk(f.instruction_MX(k).which_function(), cat, mult)
-                else:
+                op = f.instruction_id(k)
+                if op == ca.OP_CALL:
+                    opaque[0] += mult
+                elif op not in _SKIP_SX:
                     split[cat] += mult
+        elif cls == "MXFunction":
+            for k in range(f.n_instructions()):
+                op = f.instruction_id(k)
+                if op == ca.OP_CALL:
+                    walk(f.instruction_MX(k).which_function(), cat, mult)
+                elif op not in _STRUCTURAL:
+                    split[cat] += mult * _mx_cost(f.instruction_MX(k))
         else:                                   # linear solves, switches: their own kernels, not counted
             split[f"not counted: {cls}"] += 0
 
     walk(fun, GLUE, 1)
-    return sum(split.values()), dict(split)
+    return sum(split.values()), dict(split), opaque[0]
 
 
 def sample_state(model, seed=0):
@@ -159,9 +196,10 @@ def _load() -> str:
 
 
 def report_ops(model, ref) -> None:
-    total, split = operation_count(model.reference_functions["f_p"])
-    r_total, _ = operation_count(ref)
-    print(f"operations of f: helisym {total:,}, reference {r_total:,} (ratio {total / r_total:.1f})")
+    total, split, calls = operation_count(model.reference_functions["f_p"])
+    r_total, _, _ = operation_count(ref)
+    print(f"operations of f: helisym {total:,}, reference {r_total:,} (ratio {total / r_total:.1f}); "
+          f"helisym also calls airfoil-table splines {calls:,} times (not counted)")
     for k, v in sorted(split.items(), key=lambda kv: -kv[1]):
         print(f"   {v:>9,}  {100 * v / total:5.1f} %  {k}")
 

@@ -298,45 +298,79 @@ class ModalProjection:
         """Lag and flap slopes ``(K, 1)`` each at the remainder's nodes."""
         return ca.mtimes(self.node_vp, x), ca.mtimes(self.node_wp, x)
 
-    def gq(self, q):
+    def same_nodes(self, other: "ModalProjection") -> bool:
+        """True if ``other``'s remainder has the same nodes and node slopes (its :meth:`node_terms`
+        can be used here): the blade's projections at the beam points and at the aerodynamic and
+        unsteady stations integrate the remainder over the same fixed nodes."""
+        if self.remainder is None or other.remainder is None:
+            return self.remainder is None and other.remainder is None
+        return (np.array_equal(np.asarray(self.remainder.node_vp), np.asarray(other.remainder.node_vp))
+                and np.array_equal(np.asarray(self.remainder.node_wp), np.asarray(other.remainder.node_wp)))
+
+    def node_terms(self, q, qd=None) -> dict | None:
+        """The remainder's quantities at its nodes, computed once per blade and shared by the
+        projections with the same nodes (:meth:`same_nodes`): slopes ``a, b`` (K, 1) of ``q`` (and
+        ``ad, bd`` of ``q_dot``), ``s = a^2 + b^2`` and ``eta(s), eta'(s), eta''(s)``. ``None``
+        without a remainder."""
+        if self.remainder is None:
+            return None
+        a, b = self._node_slopes(q)
+        s = a ** 2 + b ** 2
+        out = {"a": a, "b": b, "s": s, "eta": axial_eta(s), "eta1": axial_eta(s, 1), "eta2": axial_eta(s, 2)}
+        if qd is not None:
+            out["ad"], out["bd"] = self._node_slopes(qd)
+        return out
+
+    def expand(self, q, qd, qdd=None, nodes: dict | None = None) -> dict:
+        """Everything the kernels take from the modal coordinates, each product once: ``gq``,
+        ``xi``, ``xi_dot``, ``xi_ddot`` (zero ``q_ddot`` if None) and ``kappa``; the same values as
+        :meth:`gq`, :meth:`coords`, :meth:`rates`, :meth:`accelerations` and :meth:`curvatures`.
+        ``nodes``: :meth:`node_terms` of ``(q, q_dot)`` of a projection with the same nodes."""
+        nodes = self.node_terms(q, qd) if nodes is None else nodes
+        glq = self._g_lin(q)
+        gq = self.gq(q, nodes=nodes, glq=glq)
+        return {"gq": gq, "xi": self.coords(q, gq, nodes=nodes, glq=glq), "xi_dot": self.rates(qd, gq),
+                "xi_ddot": self.accelerations(qd, qdd, gq, q, nodes=nodes), "kappa": self.curvatures(q)}
+
+    def gq(self, q, nodes: dict | None = None, glq=None):
         """``D`` (M, n): minus the ``u`` row of ``B = d xi / dq`` for every station (``G_s q`` for
-        the quadratic foreshortening)."""
-        d = self._g_lin(q)
+        the quadratic foreshortening). ``nodes``, ``glq``: :meth:`node_terms` and ``G q`` if known."""
+        d = self._g_lin(q) if glq is None else glq
         if self.remainder is None:
             return d
-        a, b = self._node_slopes(q)
-        c = -2.0 * axial_eta(a ** 2 + b ** 2, 1)                          # (K, 1)
-        return d + ca.mtimes(ca.mtimes(self.node_vp.T, ca.diag(c * a)) + ca.mtimes(self.node_wp.T, ca.diag(c * b)),
+        t = self.node_terms(q) if nodes is None else nodes
+        c = -2.0 * t["eta1"]                                               # (K, 1)
+        return d + ca.mtimes(ca.mtimes(self.node_vp.T, ca.diag(c * t["a"])) + ca.mtimes(self.node_wp.T, ca.diag(c * t["b"])),
                              self.node_w_t)
 
     def _rest(self, q):
         return ca.reshape(ca.mtimes(self.sh5, q), 5, self.n)
 
-    def coords(self, q, gq):
-        """``xi`` (6, n) from ``q`` and ``gq = self.gq(q)``."""
-        u = -0.5 * ca.mtimes(q.T, self._g_lin(q))
+    def coords(self, q, gq, nodes: dict | None = None, glq=None):
+        """``xi`` (6, n) from ``q`` and ``gq = self.gq(q)`` (``nodes``, ``glq`` as for :meth:`gq`)."""
+        u = -0.5 * ca.mtimes(q.T, self._g_lin(q) if glq is None else glq)
         if self.remainder is not None:
-            a, b = self._node_slopes(q)
-            u = u + ca.mtimes(axial_eta(a ** 2 + b ** 2).T, self.node_w_t)
+            t = self.node_terms(q) if nodes is None else nodes
+            u = u + ca.mtimes(t["eta"].T, self.node_w_t)
         return ca.vertcat(u, self._rest(q))
 
     def rates(self, qd, gq):
         """``xi_dot`` (6, n) from ``q_dot`` (``u_dot = -q_dot^T D``)."""
         return ca.vertcat(-ca.mtimes(qd.T, gq), self._rest(qd))
 
-    def accelerations(self, qd, qdd=None, gq=None, q=None):
+    def accelerations(self, qd, qdd=None, gq=None, q=None, nodes: dict | None = None):
         """``xi_ddot`` (6, n): ``u_ddot = -q_ddot^T D - q_dot^T G q_dot + sum_k L_k (eta''(s_k)
-        s_dot_k^2 + 2 eta'(s_k) (v'_dot_k^2 + w'_dot_k^2))``; zero ``q_ddot`` if None. ``q`` is
-        needed with a remainder."""
+        s_dot_k^2 + 2 eta'(s_k) (v'_dot_k^2 + w'_dot_k^2))``; zero ``q_ddot`` if None. ``q`` (or
+        ``nodes``, :meth:`node_terms` of ``(q, q_dot)``) is needed with a remainder."""
         u = -ca.mtimes(qd.T, self._g_lin(qd))
         if self.remainder is not None:
-            if q is None:
-                raise ValueError("accelerations: q is needed for the higher-order foreshortening")
-            a, b = self._node_slopes(q)
-            ad, bd = self._node_slopes(qd)
-            s = a ** 2 + b ** 2
+            if nodes is None:
+                if q is None:
+                    raise ValueError("accelerations: q is needed for the higher-order foreshortening")
+                nodes = self.node_terms(q, qd)
+            a, b, ad, bd = nodes["a"], nodes["b"], nodes["ad"], nodes["bd"]
             s_dot = 2.0 * (a * ad + b * bd)
-            extra = axial_eta(s, 2) * s_dot ** 2 + 2.0 * axial_eta(s, 1) * (ad ** 2 + bd ** 2)
+            extra = nodes["eta2"] * s_dot ** 2 + 2.0 * nodes["eta1"] * (ad ** 2 + bd ** 2)
             u = u + ca.mtimes(extra.T, self.node_w_t)
         if qdd is None:
             return ca.vertcat(u, ca.MX.zeros(5, self.n) if isinstance(qd, ca.MX) else ca.SX.zeros(5, self.n))
@@ -582,8 +616,21 @@ class PointKernels:
 
 
 def build_point_kernels(points: BeamPoints, *, name: str = "blade") -> PointKernels:
-    """The point kernels of the blade structure (see :class:`PointKernels`)."""
+    """The point kernels of the blade structure (see :class:`PointKernels`).
+
+    Specialized to the blade at build time, with the same values: a per-point datum that is zero
+    at every point (on the UH-60A the mass-centre offset and the normal radius of gyration) is a
+    zero of the kernels, not an input they multiply; the affine kernel, evaluated by the affine
+    split at zero acceleration-level rates (``q_ddot = 0``: the rows ``v..phi`` of ``xi_ddot`` vanish,
+    only the foreshortening's ``u_ddot`` is left), has those rows zero once its rate Jacobian is
+    taken. Its inputs keep their sizes."""
     e = _point_model()
+    data = np.asarray(points.packed()[:N_POINT_DATA], float)
+    zero = [i for i in range(N_POINT_DATA) if not np.any(data[i])]
+    if zero:
+        dz = ca.vertcat(*[e["d"][i] for i in zero])
+        for k in ("l9", "force", "moment", "kinetic", "strain"):
+            e[k] = ca.substitute(e[k], dz, ca.DM.zeros(len(zero)))
     outs = ["l9", "force", "moment"]
     direct = ca.Function(f"{name}_point", [e[k] for k in _POINT_INPUTS],
                          ca.cse([e[k] for k in outs + ["kinetic", "strain"]]), list(_POINT_INPUTS),
@@ -595,7 +642,8 @@ def build_point_kernels(points: BeamPoints, *, name: str = "blade") -> PointKern
     # The section's generalized inertia is symmetric: d[force; moment]/d xi_ddot = D_lr^T, so the
     # kernel returns D_ll, D_lr^T (which serves as D_fl) and D_fr.
     blocks = [jac[0:6, 0:6], jac[0:6, 6:12].T, jac[6:12, 6:12]]
-    affine = ca.Function(f"{name}_point_affine", [e[k] for k in _POINT_INPUTS], ca.cse([e[k] for k in outs] + blocks),
+    at_zero_rates = ca.substitute([e[k] for k in outs] + blocks, [e["xi_ddot"][1:6]], [ca.SX.zeros(5)])
+    affine = ca.Function(f"{name}_point_affine", [e[k] for k in _POINT_INPUTS], ca.cse(at_zero_rates),
                          list(_POINT_INPUTS), outs + ["D_ll", "D_lr_T", "D_fr"])
     shapes = np.stack([points.W, points.Wp, points.Wpp, points.V, points.Vp, points.Vpp, points.F, points.Fp])
     return PointKernels(direct=direct, loads=loads_only, affine=affine, data=ca.DM(points.packed()[:N_POINT_DATA]),

@@ -808,25 +808,29 @@ class _Blade:
         fr = frame_terms(a["psi"], a["Omega"], a["vel_b"], a["omega_b"], acc, omgd, a["g_b"], t_bh=self.t_bh,
                          r_hub_b=self.r_hub)
         pp, pa = self.pk.projection, self.proj_a
-        gq = {"P": pp.gq(q), "A": pa.gq(q)}
+        # the foreshortening remainder's node quantities once per blade, for every projection
+        # with the same nodes (the beam points' and the stations' integrate over the same nodes)
+        nodes = pp.node_terms(q, qd)
+        share = lambda proj: nodes if pp.same_nodes(proj) else None  # noqa: E731
+        ex = {"P": pp.expand(q, qd, qdd, nodes), "A": pa.expand(q, qd, qdd, share(pa))}
+        gq = {"P": ex["P"]["gq"], "A": ex["A"]["gq"]}
         out = {"fr": fr, "gq": gq}
-        out["P"] = {"local": {"xi": pp.coords(q, gq["P"]), "xi_dot": pp.rates(qd, gq["P"]),
-                              "xi_ddot": pp.accelerations(qd, qdd, gq["P"], q), "kappa": pp.curvatures(q)},
+        out["P"] = {"local": {k: ex["P"][k] for k in ("xi", "xi_dot", "xi_ddot", "kappa")},
                     "shared": {"theta": a["theta"], "v0": fr["v0"], "w": fr["w"], "a0": fr["a0"],
                                "alpha": fr["alpha"]}}
         shared = {"theta": a["theta"], "theta_dot": a["theta_dot"], "v0": fr["v0"], "w": fr["w"],
                   "v0_dot": fr["v0_dot"], "w_dot": fr["alpha"], "Omega": a["Omega"], "rho": a["rho"],
                   "a_sound": a["a_sound"]}
-        local = {"xi": pa.coords(q, gq["A"]), "xi_dot": pa.rates(qd, gq["A"]),
-                 "xi_ddot": pa.accelerations(qd, qdd, gq["A"], q), "lam": a["lam"].T,
+        local = {"xi": ex["A"]["xi"], "xi_dot": ex["A"]["xi_dot"], "xi_ddot": ex["A"]["xi_ddot"], "lam": a["lam"].T,
                  "lam_dot": ca.DM.zeros(1, n_a) if affine else a["lam_dot"].T}
         if self.unsteady:
             x_mat = ca.reshape(a["x_u"], 8, n_u)
             local["x"] = ca.mtimes(x_mat, self.interp_t)                   # spline to the aero stations
             pu = self.proj_u
-            gq["U"] = pu.gq(q)
-            out["U"] = {"local": {"xi": pu.coords(q, gq["U"]), "xi_dot": pu.rates(qd, gq["U"]),
-                                  "xi_ddot": pu.accelerations(qd, qdd, gq["U"], q), "lam": a["lam_u"].T,
+            ex["U"] = pu.expand(q, qd, qdd, share(pu))
+            gq["U"] = ex["U"]["gq"]
+            out["U"] = {"local": {"xi": ex["U"]["xi"], "xi_dot": ex["U"]["xi_dot"],
+                                  "xi_ddot": ex["U"]["xi_ddot"], "lam": a["lam_u"].T,
                                   "lam_dot": ca.DM.zeros(1, n_u) if affine else a["lam_u_dot"].T, "x": x_mat},
                         "shared": shared}
         out["A"] = {"local": local, "shared": shared}
@@ -836,6 +840,7 @@ class _Blade:
         """Mapped kernels on the kernel inputs (MX)."""
         pk = self.pk
         kern = pk.affine if affine else pk.loads
+        # (pk.affine is specialized to zero xi_ddot rows v..phi: pre() gives them at q_ddot = 0)
         res = {"P": kern.map(pk.n_points, "serial")(**pre["P"]["local"], **pre["P"]["shared"], d=pk.data)}
         sens = affine and self.unsteady
         names = ["L", "alpha", "mach", "c"] + (["L1", "g", "c1"] if sens else [])
@@ -978,8 +983,8 @@ class _Blade:
         bst = pp.stacked(gq_p)                                                       # (6 n_p, M)
         d_ll = block_diagonal(pout["D_ll"], 6, n_p)
         j_qq = ca.mtimes(bst.T, ca.mtimes(d_ll, bst))
-        j_qz = ca.mtimes(bst.T, pout["D_lr_T"].T)                                     # (M, 6)
         j_zq = ca.mtimes(pout["D_lr_T"], bst)                           # (6, M): D_fl = D_lr^T (symmetric inertia)
+        j_qz = j_zq.T                                                   # (M, 6) = bst^T D_lr_T^T, the same product
         j_zz = ca.mtimes(pout["D_fr"], ca.sparsify(ca.DM(np.tile(np.eye(6), (n_p, 1)))))  # (6, 6): sum over points
         j_r = ca.vertcat(ca.horzcat(j_qq, j_qz), ca.horzcat(j_zq, j_zz))               # (M + 6, M + 6)
         p6, q6 = fr["P"], hub_load_map(fr["T_br"], self.r_hub)
@@ -1036,13 +1041,15 @@ def build_blade_functions(rotor, modes, points: BeamPoints, stations: AeroStatio
     syms = {k: ca.MX.sym(k, sizes.get(k, 1)) for k in _BLADE_INPUTS}
     out = bl.evaluate(syms, affine=False)
     onames = ["residual", "x_u_res", "force_b", "moment_b", "normal_load", "alpha", "mach", "cl", "cd", "cm"]
-    blade = ca.Function(name, [syms[k] for k in _BLADE_INPUTS], [out[k] for k in onames], list(_BLADE_INPUTS),
+    # ca.cse on the MX graphs: the families' glue repeats products (the same constant matrix times
+    # the same input), which the MX graph otherwise evaluates each time
+    blade = ca.Function(name, [syms[k] for k in _BLADE_INPUTS], ca.cse([out[k] for k in onames]), list(_BLADE_INPUTS),
                         onames)
     out0 = bl.evaluate(syms, affine=True)
     ins = [k for k in _BLADE_INPUTS if k not in RATE_INPUTS + ("x_u_dot",)]
     stacked = ca.vertcat(*[out0[k] for k in AFFINE_OUTPUTS])
     affine = ca.Function(f"{name}_affine", [syms[k] for k in ins],
-                         [stacked, out0["J"]] + [out0[k] for k in ("alpha", "mach", "cl", "cd", "cm")], ins,
+                         ca.cse([stacked, out0["J"]] + [out0[k] for k in ("alpha", "mach", "cl", "cd", "cm")]), ins,
                          ["out0", "J", "alpha", "mach", "cl", "cd", "cm"])
     jacobian = bl.jacobian_function(sizes, f"{name}_jacobian")
     ln_offset = None

@@ -21,6 +21,8 @@ os.environ.setdefault("HELISYM_CACHE", "0")
 #: Test modules of ``make test-fast`` (paths relative to the repository).
 FAST_MODULES = frozenset({
     "tests/analysis/test_disk.py",
+    "tests/model/test_core_exactness.py",
+    "tests/test_docs_linear.py",
     "tests/test_architecture.py",
     "tests/analysis/test_floquet.py",
     "tests/analysis/test_frequency_match.py",

@@ -1,0 +1,76 @@
+"""The model-core rearrangements of issue #13 compute the same values as the forms they replace.
+
+- :meth:`ModalProjection.expand` (each product once, the foreshortening remainder's node terms
+  shared between the blade's projections) equals the separate methods ``gq``, ``coords``,
+  ``rates``, ``accelerations``, ``curvatures``, exactly;
+- the point kernels are specialized to the per-point data that vanish at every point: the
+  specialization follows the data (a blade whose mass-centre offset is not zero keeps it), and a
+  specialized kernel equals the general one of the same data.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from helisym.model.assembly import build_model
+from helisym.model.blade_dynamics import ModalProjection, beam_points, build_point_kernels
+from helisym.model.rotor import aero_stations
+
+
+@pytest.fixture(scope="module")
+def parts():
+    m = build_model(aero="quasi_steady", n_modes=4, n_elements=3, n_aero_stations=10)
+    mr = m.aircraft.main_rotor
+    pts = beam_points(m.modes, mr, n_gauss=4)
+    st = aero_stations(mr, m.modes, 10, 3)
+    shapes = np.stack([pts.W, pts.Wp, pts.Wpp, pts.V, pts.Vp, pts.Vpp, pts.F, pts.Fp])
+    return m, pts, ModalProjection(shapes, pts.G, pts.remainder), ModalProjection(st.shapes, st.G, st.remainder)
+
+
+def test_expand_equals_the_separate_methods(parts):
+    _, _, pp, pa = parts
+    rng = np.random.default_rng(5)
+    q, qd, qdd = (ca.DM(0.05 * rng.normal(size=pp.m)) for _ in range(3))
+    assert pp.same_nodes(pa) and pa.same_nodes(pp)
+    nodes = pp.node_terms(q, qd)
+    for proj, shared in ((pp, None), (pa, nodes)):
+        ex = proj.expand(q, qd, qdd, shared)
+        gq = proj.gq(q)
+        ref = {"gq": gq, "xi": proj.coords(q, gq), "xi_dot": proj.rates(qd, gq),
+               "xi_ddot": proj.accelerations(qd, qdd, gq, q), "kappa": proj.curvatures(q)}
+        for k, v in ref.items():
+            np.testing.assert_array_equal(np.array(ca.evalf(ex[k])), np.array(ca.evalf(v)), err_msg=k)
+
+
+def _kernel_at(kern, data_col, rng):
+    ins = {"xi": 0.02 * rng.normal(size=6), "xi_dot": 0.3 * rng.normal(size=6), "xi_ddot": np.r_[0.5, np.zeros(5)],
+           "kappa": 0.01 * rng.normal(size=3), "theta": 0.2, "v0": [1.0, 200.0, 3.0], "w": [0.01, -0.02, 27.0],
+           "a0": [0.5, -1.0, 9.0], "alpha": [0.1, 0.2, 0.0], "d": data_col}
+    return [np.array(v) for v in kern.affine(**ins).values()]
+
+
+def test_point_kernels_follow_the_data(parts):
+    _, pts, _, _ = parts
+    data = np.asarray(pts.packed(), float)
+    i_eta = 2                                               # eta_cg: zero at every point of the UH-60A data
+    assert not np.any(data[i_eta])
+    plain = build_point_kernels(pts)
+    offset = dataclasses.replace(pts, eta_cg=np.full_like(np.asarray(pts.eta_cg, float), 0.01))
+    general = build_point_kernels(offset)
+    col = data[:10, 3].copy()
+    # the specialized kernel ignores the vanished datum ...
+    bumped = col.copy()
+    bumped[i_eta] = 0.01
+    a = _kernel_at(plain, col, np.random.default_rng(1))
+    b = _kernel_at(plain, bumped, np.random.default_rng(1))
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
+    # ... which the general kernel of data that have it takes, and at a zero it equals the specialized one
+    g0 = _kernel_at(general, col, np.random.default_rng(1))
+    g1 = _kernel_at(general, bumped, np.random.default_rng(1))
+    assert max(np.max(np.abs(x - y)) for x, y in zip(g0, g1)) > 1e-6
+    for x, y in zip(a, g0):
+        np.testing.assert_allclose(x, y, rtol=1e-14, atol=1e-12 * max(1.0, np.max(np.abs(y))))
