@@ -24,12 +24,20 @@ same groups, the cheapest arrangement of the same work), it reports
 - with ``--simulate``: the real-time factor of 10 s of free flight after a lateral stick step from
   the hover trim (VM; compiled as well with ``--compile``).
 
+Before and after a change of the model in one run: ``--save DIR`` writes this tree's f and df/dy
+(CasADi serialization) and its operation count; ``--baseline DIR`` times them alternately with the
+current ones (medians, ranges, ratios) and checks that both give the same values::
+
+    git checkout <rev> -- model && .venv/bin/python benchmarks/model_core_bench.py --save /tmp/base
+    git checkout HEAD -- model && .venv/bin/python benchmarks/model_core_bench.py --baseline /tmp/base
+
 The load average is printed at the start and the end: the machine is shared, timings vary with it.
 """
 from __future__ import annotations
 
 import argparse
 import collections
+import json
 import os
 import re
 import statistics
@@ -204,12 +212,46 @@ def report_ops(model, ref) -> None:
         print(f"   {v:>9,}  {100 * v / total:5.1f} %  {k}")
 
 
+def save(out: str, model, f_h, jac) -> int:
+    """Write f, df/dy and the operation count of this tree (the baseline of a later run)."""
+    os.makedirs(out, exist_ok=True)
+    f_h.save(os.path.join(out, "f.casadi"))
+    jac.save(os.path.join(out, "jac.casadi"))
+    total, split, calls = operation_count(model.reference_functions["f_p"])
+    with open(os.path.join(out, "ops.json"), "w") as fh:
+        json.dump({"total": total, "split": split, "spline_calls": calls}, fh, indent=1)
+    print(f"saved f, df/dy and the operation count to {out}")
+    return 0
+
+
+def against_baseline(base: str, model, f_h, jac, y0, rounds: int) -> int:
+    """Time the saved baseline's f and df/dy alternately with this tree's; compare their values."""
+    f_b, jac_b = (ca.Function.load(os.path.join(base, n)) for n in ("f.casadi", "jac.casadi"))
+    ops_b = json.load(open(os.path.join(base, "ops.json")))
+    total, _, _ = operation_count(model.reference_functions["f_p"])
+    print(f"operations of f: baseline {ops_b['total']:,}, now {total:,} ({total / ops_b['total']:.2f})")
+    for name, a, b in (("f", f_h, f_b), ("df/dy", jac, jac_b)):
+        va, vb = np.array(a(y0)), np.array(b(y0))
+        print(f"   {name}: max |now - baseline| = {np.max(np.abs(va - vb)):.1e} (of max |baseline| "
+              f"{np.max(np.abs(vb)):.1e})")
+    t = interleaved({"f baseline": lambda: f_b(y0), "f now": lambda: f_h(y0),
+                     "df/dy baseline": lambda: jac_b(y0), "df/dy now": lambda: jac(y0)}, rounds)
+    for k, (med, lo, hi) in t.items():
+        print(f"   {k:16s} {fmt(med):>9s}  (range {fmt(lo)} - {fmt(hi)})")
+    print(f"   now / baseline: f {t['f now'][0] / t['f baseline'][0]:.2f}, df/dy "
+          f"{t['df/dy now'][0] / t['df/dy baseline'][0]:.2f}")
+    print(f"load average at the end: {_load()}")
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--aero", default="unsteady", choices=("unsteady", "quasi_steady"))
     ap.add_argument("--rounds", type=int, default=7, help="alternating timing rounds (medians, ranges)")
     ap.add_argument("--compile", action="store_true", help="also generate, compile (gcc -O1) and time the C")
     ap.add_argument("--simulate", action="store_true", help="also the real-time factor of 10 s of flight")
+    ap.add_argument("--save", metavar="DIR", help="write this tree's f and df/dy and operation count to DIR, stop")
+    ap.add_argument("--baseline", metavar="DIR", help="time the f and df/dy saved with --save against this tree's")
     args = ap.parse_args(argv)
     print(f"load average at start: {_load()} (2 cores)")
     model = build_model(aero=args.aero)
@@ -218,6 +260,10 @@ def main(argv=None) -> int:
     report_ops(model, ref)
     f_h, jac, f_r, jac_r = _jacobians(model, ref)
     y0 = sample_state(model)
+    if args.save:
+        return save(args.save, model, f_h, jac)
+    if args.baseline:
+        return against_baseline(args.baseline, model, f_h, jac, y0, args.rounds)
     for name, j in (("helisym", jac), ("reference", jac_r)):
         sp = j.sparsity_out(0)
         print(f"df/dy {name}: {sp.nnz():,} nonzeros, density {sp.nnz() / (sp.size1() * sp.size2()):.1%}")
