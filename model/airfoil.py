@@ -36,12 +36,12 @@ from typing import Iterable, Mapping
 import casadi as ca
 import numpy as np
 
-from .symbolic import is_symbolic, smootherstep, soft_ceiling, soft_floor, table_pchip
+from .symbolic import is_symbolic, smootherstep, soft_ceiling, soft_floor, table_pchip, table_pchip_rows
 
 __all__ = [
     "SECTIONS", "SectionProperties", "SECTION_PROPERTIES", "AirfoilTables", "load_tables",
     "seam_mismatch", "coefficients", "build_section_function", "minimum_drag", "zero_lift_angle",
-    "lift_curve_slope", "section_weights", "build_spanwise_function", "spanwise_coefficients",
+    "lift_curve_slope", "mach_characteristics", "section_weights", "build_spanwise_function", "spanwise_coefficients",
     "canonical_section", "BT_LIMIT", "X_SEPARATED", "MACH_TABLE_RANGE",
 ]
 
@@ -278,6 +278,8 @@ def _interpolants(section: str):
         "cd_min": table_pchip(f"cd_min_{section}", [t.mach], cd_min),
         "slope": table_pchip(f"cl_alpha_{section}", [t.mach], slope),
         "alpha0": table_pchip(f"alpha0_{section}", [t.mach], alpha0),
+        # the three in one call (the same values): :func:`mach_characteristics`
+        "all": table_pchip_rows(f"mach_rows_{section}", t.mach, np.vstack([cd_min, slope, alpha0])),
     }
     return cl, cd, rows
 
@@ -441,6 +443,28 @@ def zero_lift_angle(section: str, mach):
         Mach number [-].
     """
     return _row_function(section, "alpha0", mach)
+
+
+def mach_characteristics(section: str, mach):
+    """``(C_d0, C_l_alpha, alpha_0)`` at a Mach number in one interpolant call: the values of
+    :func:`minimum_drag`, :func:`lift_curve_slope` and :func:`zero_lift_angle` (the same knots and
+    coefficients, one evaluation of the spline basis instead of three).
+
+    Parameters
+    ----------
+    section : str
+        Section name.
+    mach : float, array or casadi.SX/MX
+        Mach number [-].
+
+    Returns
+    -------
+    tuple of three floats, arrays or casadi expressions
+    """
+    if is_symbolic(mach):
+        y = _interpolants(canonical_section(section))[2]["all"](_table_mach(mach))
+        return y[0], y[1], y[2]
+    return tuple(_row_function(section, k, mach) for k in ("cd_min", "slope", "alpha0"))
 
 
 # ----------------------------------------------------------------------------------------------

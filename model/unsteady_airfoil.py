@@ -361,19 +361,21 @@ def build_section_function(section: str | None = None, *, x_ac: float = 0.25, b5
     x = ca.SX.sym("x", N_STATES)
     alpha, rate = ca.SX.sym("alpha"), ca.SX.sym(rate_input)
     mach, speed, chord = ca.SX.sym("mach"), ca.SX.sym("speed"), ca.SX.sym("chord")
+    # the section's Mach characteristics in one interpolant call (C_d0, C_l_alpha, alpha_0)
+    rows = None if sec is None else _airfoil.mach_characteristics(sec, mach)
     if lift_slope == "table":
-        slope = _airfoil.lift_curve_slope(sec, mach)
+        slope = rows[1]
     elif lift_slope == "table_normal":
-        slope = table_normal_force_slope(sec, mach)
+        slope = rows[1] + rows[0]                  # table_normal_force_slope
     else:
         slope = None if lift_slope is None else float(lift_slope)
     t = _model_terms(mach, speed, chord, float(x_ac), float(b5), slope)
     if sec is None:
         alpha0, cm0, cd_0 = 0.0, 0.0, float(cd0)
     else:
-        alpha0 = _airfoil.zero_lift_angle(sec, mach)
+        alpha0 = rows[2]
         cm0 = _airfoil.SECTION_PROPERTIES[sec].cm0
-        cd_0 = _airfoil.minimum_drag(sec, mach)
+        cd_0 = rows[0]
     q = rate if rate_input == "q" else rate * chord / soft_floor(speed, SPEED_FLOOR, SPEED_FLOOR)
     u = ca.vertcat(alpha - alpha0, q)
     x_dot = -t["rates"] * x + t["B"] @ u

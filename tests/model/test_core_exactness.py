@@ -74,3 +74,24 @@ def test_point_kernels_follow_the_data(parts):
     assert max(np.max(np.abs(x - y)) for x, y in zip(g0, g1)) > 1e-6
     for x, y in zip(a, g0):
         np.testing.assert_allclose(x, y, rtol=1e-14, atol=1e-12 * max(1.0, np.max(np.abs(y))))
+
+
+def test_mach_characteristics_in_one_call_equal_the_three_tables():
+    """The merged 3-output interpolant gives the values of the three 1-D Mach tables exactly
+    (same knots and coefficients), symbolically and numerically, and its derivative to 1e-13."""
+    from helisym.model import airfoil
+
+    mach = np.linspace(0.0, 1.05, 23)
+    ms = ca.SX.sym("M")
+    for sec in airfoil.SECTIONS:
+        sep = (airfoil.minimum_drag, airfoil.lift_curve_slope, airfoil.zero_lift_angle)
+        one = ca.Function("one", [ms], [ca.vertcat(*airfoil.mach_characteristics(sec, ms))])
+        three = ca.Function("three", [ms], [ca.vertcat(*[f(sec, ms) for f in sep])])
+        np.testing.assert_array_equal(np.array(one.map(mach.size)(mach.reshape(1, -1))),
+                                      np.array(three.map(mach.size)(mach.reshape(1, -1))))
+        num = airfoil.mach_characteristics(sec, mach)
+        for k, f in enumerate(sep):
+            np.testing.assert_array_equal(num[k], f(sec, mach))
+        j1, j3 = (ca.Function("j", [ms], [ca.jacobian(g(ms), ms)]) for g in (one, three))
+        for m in (0.35, 0.62, 0.81):
+            np.testing.assert_allclose(np.array(j1(m)), np.array(j3(m)), rtol=1e-13, atol=1e-13)
