@@ -232,3 +232,18 @@ def test_bad_rotor_speeds_are_refused(model):
         trim(model, FlightCondition(airspeed=10.0), design={"rotor_speed": -20.0})
     with pytest.raises(ValueError, match="modal_rotor_speed"):
         build_model(modal_rotor_speed=0.0, **SMALL)
+
+
+def test_sweep_over_the_rotor_speed(model):
+    """A sweep over the rotor speed (90-110 % at 100 kn) on one model converges at every point,
+    each trim equal to the point's own cold trim (1e-9 rad), the collective falling with the speed."""
+    from helisym.trim.trim import trim_sweep
+
+    w0 = model.rotor_speed()
+    conds = [FlightCondition.from_knots(100.0, rotor_speed=f * w0) for f in (0.9, 1.0, 1.1)]
+    sw = trim_sweep(model, conds)
+    assert sw.ok
+    for c, r in zip(conds, sw):
+        assert r.omega == pytest.approx(c.rotor_speed, rel=1e-15)
+        np.testing.assert_allclose(r.u, trim(model, c, solver="newton").u, rtol=0, atol=1e-9)
+    assert sw[0].u[0] > sw[1].u[0] > sw[2].u[0]
