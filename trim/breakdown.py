@@ -37,7 +37,6 @@ import math
 from dataclasses import dataclass, field
 from typing import Mapping, Sequence
 
-import casadi as ca
 import numpy as np
 
 from helisym.model.assembly import airframe_mass_properties
