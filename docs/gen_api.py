@@ -1,7 +1,7 @@
 """Generate the API reference ``docs/api.md`` from the docstrings (``make docs``).
 
 Pure Python (importlib, inspect, pkgutil; no Sphinx). Walks the public modules -- ``helisym``,
-``helisym.model.*``, ``helisym.trim.*``, ``helisym.analysis.*``, ``helisym.codegen``,
+``helisym.model.*``, ``helisym.trim.*``, ``helisym.analysis.*``, ``helisym.maneuver.*``, ``helisym.codegen``,
 ``helisym.io`` and ``helisym.study`` (submodules whose name starts with ``_`` are private) -- and
 documents every name of each module's ``__all__``:
 
@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any, Iterator
 
 #: Packages whose public submodules are documented (besides the package itself).
-PACKAGES = ("helisym.model", "helisym.trim", "helisym.analysis")
+PACKAGES = ("helisym.model", "helisym.trim", "helisym.analysis", "helisym.maneuver")
 #: Single modules documented.
 MODULES = ("helisym", "helisym.codegen", "helisym.correlation", "helisym.io", "helisym.study")
 #: numpydoc sections whose entries are ``name : type`` followed by an indented description.
