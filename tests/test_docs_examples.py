@@ -52,6 +52,8 @@ EXPECT = {
                                  ["max_airspeed_at_power.png", "max_airspeed_at_power.json"]),
     "stabilator_for_min_power.py": (["--quick"], [r"kW with an offset of [-+\d.]+ deg .*scan confirms"],
                                     ["stabilator_for_min_power.png", "stabilator_for_min_power.json"]),
+    "rotor_speed_for_min_power.py": (["--quick"], [r"kW at [\d.]+ % \(largest angle of attack .*scan confirms"],
+                                     ["rotor_speed_for_min_power.png", "rotor_speed_for_min_power.json"]),
     # an older example without --quick: a 0.05 s free flight keeps it cheap
     "hover_free_flight.py": (["--t-final", "0.05"], [r"built 58-state model", r"integrated 0\.05 s"],
                              ["hover_free_flight.png", "hover_free_flight.csv"]),
