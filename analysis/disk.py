@@ -39,6 +39,8 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from helisym.model.assembly import rotor_speed_of
+
 __all__ = ["DiskMap", "ClAlphaLoop", "MomentDifference", "QUANTITIES", "section_quantity", "disk_xy", "disk_map",
            "disk_map_from_model", "disk_map_from_response", "relative_difference", "radial_interp",
            "cl_alpha_loop", "loop_area", "hub_moment_difference", "plot_disk", "plot_cl_alpha",
@@ -263,8 +265,7 @@ def disk_map_from_model(model, y, u, *, t0: float = 0.0, n_azimuth: int = 72, qu
         default the model's configured altitude (``model.p0``).
     """
     mr = model.aircraft.main_rotor
-    speed = getattr(model, "rotor_speed", None)
-    omega = float(speed(p)) if callable(speed) else float(mr.rotor_speed)
+    omega = rotor_speed_of(model, p)
     nb = int(mr.n_blades)
     ts = t0 + (TWO_PI / omega) * np.arange(int(n_azimuth)) / int(n_azimuth)
     n = model.f.size1_in(0)

@@ -74,6 +74,7 @@ import numpy as np
 from helisym.analysis.inputs import (PITCH_CHANNELS, STICK_CHANNELS, ChannelTable, InputHistory, combine, convert,
                                      read_channels, zero)
 from helisym.io import atomic_write_text
+from helisym.model.assembly import rotor_speed_of
 
 __all__ = ["TimeResponse", "SimulationError", "Simulator", "simulate", "compile_rhs", "plot_response", "read_flight_test",
            "RIGID_BODY_CHANNELS", "OUTPUT_UNITS", "DISPLAY_UNITS", "DEFAULT_RTOL", "DEFAULT_ATOL", "natural_atol"]
@@ -503,7 +504,7 @@ def _rotor_info(model, p=None) -> dict:
     ac = getattr(model, "aircraft", None)
     mr = getattr(ac, "main_rotor", None)
     if mr is not None:
-        out["rotor_speed"] = _omega(model, p)
+        out["rotor_speed"] = rotor_speed_of(model, p)
         out["n_blades"] = int(mr.n_blades)
         # a model-like object may carry a rotor without the station geometry: then no hub
         # position; an error computing it from geometry that is there propagates
@@ -998,17 +999,8 @@ class Simulator:
         r = self.run(y0, u0, inputs, t_final, t0=t0, label=label, **kwargs)
         info = dict(r.info)
         info["start"] = (f"trim at {trim.condition.airspeed_kn:g} kn, H = {trim.harmonics}, "
-                         f"psi_0 = {math.degrees(_omega(self.model, self.p) * t0) % 360.0:g} deg")
+                         f"psi_0 = {math.degrees(rotor_speed_of(self.model, self.p) * t0) % 360.0:g} deg")
         return dataclasses.replace(r, info=info)
-
-
-def _omega(model, p=None) -> float:
-    """The rotor speed [rad/s] at the parameters ``p`` (a model with the rotor speed as a design
-    parameter, :meth:`helisym.model.assembly.HelicopterModel.rotor_speed`), else the aircraft's."""
-    speed = getattr(model, "rotor_speed", None)
-    if callable(speed):
-        return float(speed(p))
-    return float(model.aircraft.main_rotor.rotor_speed)
 
 
 def _is_trim(obj) -> bool:
@@ -1031,7 +1023,7 @@ def _trim_start(model, trim, t0: float, p_sim) -> tuple[np.ndarray, np.ndarray]:
     if p_model is not None and not np.allclose(np.asarray(trim.p, float), p_model, rtol=1e-12, atol=0):
         raise ValueError(f"the trim's atmosphere p = {np.asarray(trim.p).tolist()} differs from the integrated one "
                          f"{np.asarray(p_model).tolist()}: use Simulator(model, p=trim.p)")
-    psi0 = _omega(model, p_model) * float(t0)
+    psi0 = rotor_speed_of(model, p_model) * float(t0)
     y0 = np.asarray(trim.periodic_state(psi0), dtype=float).ravel()
     return y0, np.asarray(trim.u, dtype=float).ravel()
 

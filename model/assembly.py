@@ -55,7 +55,7 @@ from helisym.model.rotor import (AERO_MODELS, BladeFunctions, aero_stations, bui
                                  pitch_at_azimuth)
 
 __all__ = ["ModelConfig", "HelicopterModel", "build_model", "state_layout", "parameter_layout", "CONTROL_LAYOUT",
-           "DESIGN_PARAMETERS", "DESIGN_UNITS", "airframe_mass", "airframe_mass_properties"]
+           "DESIGN_PARAMETERS", "DESIGN_UNITS", "airframe_mass", "airframe_mass_properties", "rotor_speed_of"]
 
 CONTROL_LAYOUT = Layout([Block("pitch", ("theta_0", "theta_1s", "theta_1c", "theta_t"), "rad", "control")])
 INFLOW_MODELS = ("peters_he", "pitt_peters", "uniform")
@@ -79,6 +79,14 @@ DESIGN_UNITS = {"cg_x": "m", "cg_y": "m", "cg_z": "m", "stabilator_incidence": "
 G0 = 9.80665
 #: The atmosphere block of every model's parameter vector ``p`` (:func:`parameter_layout`).
 ATMOSPHERE_BLOCK = Block("atmosphere", ("rho", "a_sound"), ("kg/m^3", "m/s"), "atmosphere")
+
+
+def rotor_speed_of(model, p=None) -> float:
+    """The rotor speed [rad/s] of ``model`` at the parameters ``p``:
+    :meth:`HelicopterModel.rotor_speed` for a model that has it, else the aircraft's
+    ``main_rotor.rotor_speed`` (model-like objects of the analysis functions)."""
+    speed = getattr(model, "rotor_speed", None)
+    return float(speed(p)) if callable(speed) else float(model.aircraft.main_rotor.rotor_speed)
 
 
 def parameter_layout(design: tuple = ()) -> Layout:
@@ -579,17 +587,17 @@ class _Assembly:
     def kinematics(self, y, u, t, p) -> dict:
         """Blade-frame quantities from the state: multiblade transformation, inflow at the stations
         (value and sensitivities), blade pitch (SX or MX); ``Omega`` the rotor speed at ``p``."""
-        nb, m, omega0 = self.nb, self.m, self.omega(p)
+        nb, m, om = self.nb, self.m, self.omega(p)
         Y = self.lay.unpack(y)
         vel, omg, att = Y["velocity"], Y["rates"], Y["attitude"]
-        psi1 = omega0 * t
+        psi1 = om * t
         psi_k = ca.horzcat(*[psi1 + 2 * np.pi * k / nb for k in range(nb)])       # (1, N)
         tm, tm_inv = coleman(psi1, nb)             # (N, N): rows blades
         dtm = coleman_derivative(psi1, nb)
         d2tm = -_coleman_second(psi1, nb)
         qm = ca.reshape(Y["rotor_q"], nb, m).T       # (M, N) per mode row, MBC columns
         qmd = ca.reshape(Y["rotor_q_dot"], nb, m).T
-        mu, lam_f, mu_x, mu_y = self.wind(vel, omg, omega0 * self.big_r)
+        mu, lam_f, mu_x, mu_y = self.wind(vel, omg, om * self.big_r)
         # The inflow states are in hub axes (no wind-axis rotation): the azimuth of the inflow
         # harmonics is the blades' own and its rate is Omega.
         th_k, dth_k = pitch_at_azimuth(u, psi_k, self.phase)
@@ -597,13 +605,13 @@ class _Assembly:
             "Y": Y, "vel": vel, "omg": omg, "att": att, "g_b": gravity_body(att[0], att[1]), "psi_k": psi_k,
             "tm": tm, "tm_inv": tm_inv, "qm": qm,
             "q_b": ca.mtimes(qm, tm.T),                                          # (M, N) blades
-            "qd_b": ca.mtimes(qmd, tm.T) + omega0 * ca.mtimes(qm, dtm.T),
+            "qd_b": ca.mtimes(qmd, tm.T) + om * ca.mtimes(qm, dtm.T),
             # q_ddot of the blades at zero MBC accelerations
-            "qdd0_b": 2 * omega0 * ca.mtimes(qmd, dtm.T) + omega0**2 * ca.mtimes(qm, d2tm.T),
+            "qdd0_b": 2 * om * ca.mtimes(qmd, dtm.T) + om**2 * ca.mtimes(qm, d2tm.T),
             "mu": mu, "lam_f": lam_f, "mu_x": mu_x, "mu_y": mu_y,
-            "inflow": self.lam_map(x=Y["inflow"], psi=psi_k), "theta": th_k, "theta_dot": omega0 * dth_k,
+            "inflow": self.lam_map(x=Y["inflow"], psi=psi_k), "theta": th_k, "theta_dot": om * dth_k,
             "x_u": ca.reshape(Y["unsteady"], 8 * self.n_u, nb) if self.unsteady else ca.DM.zeros(8 * self.n_u, nb),
-            "Omega": omega0,
+            "Omega": om,
         }
 
     def airframe(self, k, u, p, tau) -> dict:

@@ -39,6 +39,7 @@ import casadi as ca
 import numpy as np
 
 from helisym.model.linear import LinearModel, MultibladeModel, _sub_layout, layout_from_names, multiblade
+from helisym.model.assembly import rotor_speed_of
 from helisym.model.layout import Layout
 from helisym.model.mbc import mbc_names
 
@@ -517,18 +518,12 @@ class PeriodicLinearModel:
         return floquet(lambda t: self.A(om * t), tau, method=method, n_steps=n_steps, **kwargs)
 
 
-def _rotor_speed(model, p) -> float:
-    """The rotor speed [rad/s] at ``p`` (:meth:`helisym.model.assembly.HelicopterModel.rotor_speed`)."""
-    speed = getattr(model, "rotor_speed", None)
-    return float(speed(p)) if callable(speed) else float(model.aircraft.main_rotor.rotor_speed)
-
-
 def _operating_point(model, trim, method: str, n_psi: int, p=None) -> dict[str, Any]:
     from helisym.model.controls import mixing_matrix
 
     op: dict[str, Any] = {"method": method, "n_psi": int(n_psi), "aero": model.config.aero,
                           "n_states_model": int(model.n_states),
-                          "rotor_speed_rad_s": _rotor_speed(model, p),
+                          "rotor_speed_rad_s": rotor_speed_of(model, p),
                           "stick_mixing_rad_per_m": mixing_matrix(model.aircraft.controls).tolist()}
     if trim is not None:
         c = trim.condition
@@ -603,7 +598,7 @@ def periodic_linearization(model, trim=None, *, y_of_psi: Callable | None = None
         raise ValueError(f"method must be 'exact' or 'finite_difference', got {method!r}")
     u = np.asarray(u, float).ravel()
     p = np.asarray(model.p0 if p is None else p, float).ravel()
-    omega = _rotor_speed(model, p)
+    omega = rotor_speed_of(model, p)
     nb = int(model.aircraft.main_rotor.n_blades)
     npsi = int(n_psi or DEFAULT_N_PSI_PER_BLADE * nb)
     if npsi < 1:

@@ -81,7 +81,7 @@ def trim_outputs(system) -> ca.Function:
     ni = system.n_instants
     mean = lambda x: ca.sum2(x) / ni  # noqa: E731  (the instants' mean is the revolution's)
     torque = mean(ca.mtimes(z_h.T, m_hub))
-    power = system._omega(dict(zip(system.condition_layout.names, ca.vertsplit(c)))) * torque
+    power = system.omega_of(c) * torque
     thrust = -mean(ca.mtimes(z_h.T, f_hub))
     tr_power, tr_thrust = mean(out["tail_rotor_power"]), mean(out["tail_rotor_thrust"])
     # tip flap angle of the reference blade from its Fourier coefficients (linear in z)

@@ -620,18 +620,6 @@ def _trim_conditions(model, condition, c):
     return ca.Function("trim_conditions", [y0, yb, P], [g])
 
 
-def _defect_scale(model, omega: float, period: float, ct_ref: float) -> np.ndarray:
-    """Row scales of the periodicity defect: ``T`` times the rate scale of each state block, so
-    that ``(y(T) - y(0)) / d`` is the revolution-mean rate in the units of the harmonic-balance
-    equations (body accelerations / g, ``q_ddot / Omega^2``, wake rates / (``Omega C_T``), ...)."""
-    from helisym.model.atmosphere import G0
-
-    rate = {"velocity": G0, "rates": 1.0, "attitude": 1.0, "rotor_q": omega, "rotor_q_dot": omega ** 2,
-            "inflow": omega * ct_ref, "other": omega, "unsteady": omega}
-    lay = model.states
-    return period * lay.pack({b.name: np.full(b.size, rate[b.name]) for b in lay.blocks})
-
-
 def shooting_trim(model, condition, start=None, *, tol: float = 1e-5, rtol: float = 1e-6, atol: float = 1e-6,
                   jacobian_rtol: float = 1e-4, max_iter: int = 25, reuse_jacobian: bool = True,
                   sensitivities: str = "cvodes", final_monodromy: bool = False,
@@ -659,7 +647,7 @@ def shooting_trim(model, condition, start=None, *, tol: float = 1e-5, rtol: floa
         Design offsets by name for a model built with ``design=`` (as ``helisym.trim(design=...)``).
     tol : float
         Acceptance on ``max |G|``: scaled periodicity defect (revolution-mean rates in the units of
-        the harmonic-balance equations, :func:`_defect_scale`) and the conditions [1, rad].
+        the harmonic-balance equations, :meth:`TrimSystem.rate_scales`) and the conditions [1, rad].
     rtol, atol : float
         CVODES tolerances of the residual integration.
     jacobian_rtol : float
@@ -713,7 +701,9 @@ def shooting_trim(model, condition, start=None, *, tol: float = 1e-5, rtol: floa
     shift = np.zeros(n)
     shift[lay.slice("attitude").start + 2] = condition.turn_rate * T
     cond = _trim_conditions(model, condition, c)
-    scale = _defect_scale(model, omega, T, system.ct_ref)
+    # the periodicity defect (y(T) - y(0)) / scale is the revolution-mean rate in the units of the
+    # harmonic-balance equations
+    scale = T * system.rate_scales(omega)
     labels = [f"periodicity {nm}" for nm in lay.names] + [f"condition {i}" for i in range(4)] \
         + [f"control {nm}" for nm in CONTROL_NAMES]
     opts = {"abstol": atol, "reltol": rtol, "max_num_steps": max_num_steps}

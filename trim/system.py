@@ -373,10 +373,26 @@ class TrimSystem:
         """The rotor speed [rad/s] of the condition values ``cv`` (by name; symbolic or numbers)."""
         return self.omega + cv["rotor_speed"] if self.speed_design else self.omega
 
+    def rate_scales(self, omega: float | None = None) -> np.ndarray:
+        """Per state, the scale of its time rate in the units of the harmonic-balance equations:
+        body accelerations ``g``, body and Euler rates 1, rotor ``Omega`` and ``Omega^2`` (``q_dot``,
+        ``q_ddot``), inflow ``Omega C_T``, unsteady and tail states ``Omega`` (at ``omega`` [rad/s],
+        default the nominal speed); used by the periodic shooting's defect and the maneuver model's
+        steady flight."""
+        om = self.omega if omega is None else float(omega)
+        rate = {"velocity": G0, "rates": 1.0, "attitude": 1.0, "rotor_q": om, "rotor_q_dot": om ** 2,
+                "inflow": om * self.ct_ref, "other": om, "unsteady": om}
+        lay = self.states
+        return lay.pack({b.name: np.full(b.size, rate[b.name]) for b in lay.blocks})
+
+    def omega_of(self, c):
+        """The main-rotor speed [rad/s] of the condition parameters ``c`` (numbers or symbolic): the
+        nominal one plus the design offset ``rotor_speed`` of a model that has it."""
+        return self.omega + c[self.condition_layout.index("rotor_speed")] if self.speed_design else self.omega
+
     def rotor_speed(self, c) -> float:
-        """The main-rotor speed [rad/s] of the condition parameters ``c``: the nominal one plus the
-        design offset ``rotor_speed`` of a model that has it."""
-        return float(self._omega(dict(zip(self.condition_layout.names, np.asarray(c, float).ravel()))))
+        """:meth:`omega_of` of numbers, as a float [rad/s]."""
+        return float(self.omega_of(np.asarray(c, float).ravel()))
 
     def _grid_symbolic(self, Z, cv, Ab, Au):
         lay, ni, om = self.states, self.n_instants, self._omega(cv)
@@ -431,8 +447,7 @@ class TrimSystem:
             # at the condition's density (the trim's p), not the model's configured altitude
             _, _, m_hub, z_h = grid_outputs(self, z, c)
             torque = ca.sum2(ca.mtimes(z_h.T, m_hub)) / self.n_instants
-            om = self._omega(dict(zip(self.condition_layout.names, ca.vertsplit(c))))
-            self._power = ca.Function("main_rotor_power", [z, c], [om * torque], ["z", "c"], ["P"])
+            self._power = ca.Function("main_rotor_power", [z, c], [self.omega_of(c) * torque], ["z", "c"], ["P"])
         return self._power
 
     # -- numeric helpers ----------------------------------------------------------------------

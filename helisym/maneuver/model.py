@@ -33,9 +33,11 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from helisym.model.atmosphere import G0
 from helisym.model.layout import Block, Layout
+from helisym.model.rigid_body import body_to_earth
 from helisym.trim import FlightCondition
-from helisym.trim.system import TrimSystem
+from helisym.trim.trim import trim as _trim
 
 __all__ = ["ManeuverModel", "ManeuverEquilibrium", "averaged_model", "equilibrium", "linear_model", "response",
            "POSITION_BLOCK", "DEFAULT_AZIMUTHS_PER_BLADE"]
@@ -44,8 +46,6 @@ __all__ = ["ManeuverModel", "ManeuverEquilibrium", "averaged_model", "equilibriu
 POSITION_BLOCK = Block("position", ("x_n", "y_e", "z_d"), "m", "position")
 #: Azimuths of the average per blade (``n = 4 N_b``).
 DEFAULT_AZIMUTHS_PER_BLADE = 4
-#: Standard gravity [m/s^2] (the equation scale of the velocity rows).
-_G0 = 9.80665
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,13 +88,8 @@ class ManeuverModel:
 
 
 def _earth_velocity(vel, att):
-    """Body velocity ``vel`` rotated to north-east-down axes by the Euler angles ``att`` (3-2-1)."""
-    phi, th, psi = att[0], att[1], att[2]
-    cf, sf, ct, st, cp, sp = ca.cos(phi), ca.sin(phi), ca.cos(th), ca.sin(th), ca.cos(psi), ca.sin(psi)
-    t_eb = ca.vertcat(ca.horzcat(ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp),
-                      ca.horzcat(ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp),
-                      ca.horzcat(-st, sf * ct, cf * ct))
-    return ca.mtimes(t_eb, vel)
+    """Body velocity ``vel`` in north-east-down axes (:func:`helisym.model.rigid_body.body_to_earth`)."""
+    return ca.mtimes(body_to_earth(att[0], att[1], att[2]), vel)
 
 
 def averaged_model(model, *, n_azimuth: int | None = None) -> ManeuverModel:
@@ -163,15 +158,6 @@ class ManeuverEquilibrium:
     iterations: int
 
 
-def _row_scales(mm: ManeuverModel, system: TrimSystem) -> np.ndarray:
-    """Scales of the state-rate rows: g for the velocity, ``Omega`` per time for the rotor and the
-    unsteady states (the rotor's natural units), one otherwise."""
-    om = system.omega
-    per_block = {"velocity": _G0, "rates": 1.0, "attitude": 1.0, "rotor_q": om, "rotor_q_dot": om ** 2,
-                 "inflow": om * system.ct_ref, "unsteady": om, "other": om, "position": 1.0}
-    return np.concatenate([np.full(b.size, per_block.get(b.name, 1.0)) for b in mm.states.blocks])
-
-
 def equilibrium(mm: ManeuverModel, condition: FlightCondition, *, start=None, tol: float = 1e-10,
                 max_iter: int = 50) -> ManeuverEquilibrium:
     """The steady flight of the maneuver model at ``condition``: ``f_avg = 0`` but for the heading
@@ -187,17 +173,15 @@ def equilibrium(mm: ManeuverModel, condition: FlightCondition, *, start=None, to
         A harmonic-balance trim of ``mm.source`` at ``condition`` whose revolution-mean state and
         controls start Newton; default: :func:`helisym.trim` of it.
     tol : float
-        On the largest scaled residual (:func:`_row_scales`).
+        On the largest scaled residual (rows in the units of :meth:`TrimSystem.rate_scales`).
 
     Raises
     ------
     RuntimeError
         Newton did not converge (the largest scaled residual and the iterations are named).
     """
-    import helisym
-
     model = mm.source
-    tr = helisym.trim(model, condition, solver="newton") if start is None else start
+    tr = _trim(model, condition, solver="newton") if start is None else start
     system = tr.system
     c = system.parameters(condition)
     cv = dict(zip(system.condition_layout.names, c))
@@ -212,13 +196,14 @@ def equilibrium(mm: ManeuverModel, condition: FlightCondition, *, start=None, to
     y = ca.vertcat(w[:i_psi], ca.MX(1, 1), w[i_psi:len(keep)])        # heading zero
     u = w[len(keep):]
     x = ca.vertcat(y, ca.MX.zeros(3))
-    xdot = mm.f(x, u, ca.DM(p)) / ca.DM(_row_scales(mm, system))
+    # the rows in the units of the harmonic-balance equations (the positions' in m/s)
+    xdot = mm.f(x, u, ca.DM(p)) / ca.DM(np.concatenate([system.rate_scales(), np.ones(3)]))
     lay = model.states
     V = cv["airspeed"]
     vel, att, rates = y[lay.slice("velocity")], y[lay.slice("attitude")], y[lay.slice("rates")]
     d_down = _earth_velocity(vel, att)[2]
     beta = ca.asin(vel[1] / ca.fmax(ca.norm_2(vel), 1e-6)) if V > 0 else vel[1]
-    coord = (rates[2] * vel[0] - rates[0] * vel[2]) / _G0 - ca.cos(att[1]) * ca.sin(att[0])
+    coord = (rates[2] * vel[0] - rates[0] * vel[2]) / G0 - ca.cos(att[1]) * ca.sin(att[0])
     eqs = ca.vertcat(xdot[keep],
                      xdot[i_psi] - cv["turn_rate"],
                      (ca.norm_2(vel) - V) / max(V, 1.0) if V > 0 else ca.vertcat(vel[0], vel[2]),
