@@ -2,13 +2,14 @@
 
 Usage::
 
-    .venv/bin/python docs/gen_maneuver.py --run --note "<why, on what>"   # solve the cases (minutes), snapshot, render
-    .venv/bin/python docs/gen_maneuver.py                                 # re-render the pages from the snapshot
+    .venv/bin/python docs/gen_maneuver.py --run --refine 12 --note "<why, on what>"   # solve the cases (an hour), snapshot, render
+    .venv/bin/python docs/gen_maneuver.py                                             # re-render the pages from the snapshot
 
 ``--run`` builds the paper's 218-state model (``build_model()``), its azimuth-averaged model and
 the reduced model stitched from it (``reduced_model(mm, rotor="quasi_static")``, the default grid),
 solves each case of :data:`helisym.maneuver.cases.CASES` with :func:`helisym.maneuver.cases.run_case`
-(no refinement passes: the replays only), writes the figures into ``docs/figures/`` and the summaries
+(``--refine N``: refined on the averaged model in at most N passes, the coarse and the refined
+optimum both replayed on the full model; default none), writes the figures into ``docs/figures/`` and the summaries
 with a provenance note into ``docs/data/maneuver_cases.json``, and renders the sections between
 ``<!-- maneuver-<name>:begin -->`` / ``<!-- maneuver-<name>:end -->`` of both pages.
 ``tests/test_docs_maneuver.py`` checks that the pages equal the rendering of the committed snapshot.
@@ -27,7 +28,7 @@ from pathlib import Path
 
 DOCS = Path(__file__).resolve().parent
 ROOT = DOCS.parent
-PAGES = {"cases": DOCS / "maneuver.md", "times": DOCS / "performance.md"}
+PAGES = {"cases": DOCS / "maneuver.md", "refinement": DOCS / "maneuver.md", "times": DOCS / "performance.md"}
 SNAPSHOT = DOCS / "data" / "maneuver_cases.json"
 IMG = DOCS / "figures"
 ORDER = ("accel-decel", "hurdle-hop", "slalom")
@@ -40,7 +41,7 @@ def _git(*args) -> str:
         return "unknown"
 
 
-def run(note: str) -> dict:
+def run(note: str, refine: int = 0) -> dict:
     """Solve the cases on the paper's model (module docstring)."""
     import os
 
@@ -61,7 +62,7 @@ def run(note: str) -> dict:
     cases = {}
     with tempfile.TemporaryDirectory() as tmp:         # the figures only go to docs/figures
         for name in ORDER:
-            res = run_case(name, rm, out=tmp, overwrite=True)
+            res = run_case(name, rm, out=tmp, overwrite=True, refine_iterations=refine, progress=refine > 0)
             cases[name] = res.summary
             shutil.copyfile(Path(tmp) / f"maneuver_{name}.png", IMG / f"maneuver_{name}.png")
             print(f"{name}: {res.summary['duration_s']:.2f} s", file=sys.stderr)
@@ -69,7 +70,8 @@ def run(note: str) -> dict:
     return {"provenance": {"note": note, "commit": _git("rev-parse", "--short", "HEAD"),
                            "uncommitted_sources": _git("status", "--porcelain", "--", "model", "trim", "analysis",
                                                        "helisym").splitlines(),
-                           "date": datetime.date.today().isoformat(), "command": "docs/gen_maneuver.py --run",
+                           "date": datetime.date.today().isoformat(),
+                           "command": "docs/gen_maneuver.py --run" + (f" --refine {refine}" if refine else ""),
                            "load_at_end": load,
                            "versions": {"helisym": helisym.__version__, "casadi": casadi.__version__,
                                         "numpy": numpy.__version__}},
@@ -107,17 +109,42 @@ def section_cases(snap) -> str:
             "full periodic model with the regulator:\n\n" + "\n".join(rows) + "\n")
 
 
+def section_refinement(snap) -> str:
+    """The refinement's table of docs/maneuver.md: per case the coarse and the refined optimum, the
+    passes, the averaged model's residual along each and their replays on the full model."""
+    p = snap["provenance"]
+    done = [n for n in ORDER if (snap["cases"][n].get("refinement") or {}).get("per_pass")]
+    if not done:
+        return f"The run of {p['date']} at `{p['commit']}` refined no case (`--refine 0`).\n"
+    rows = ["| case | duration: coarse -> refined [s] | passes (converged) | averaged model's residual along the optimum, "
+            "coarse -> refined: velocity [m/s], rates [rad/s] | full-model replay, coarse -> refined: velocity [m/s], "
+            "attitude [deg], position [m] |", "|---|---|---|---|---|"]
+    for name in done:
+        s = snap["cases"][name]
+        r = s["refinement"]
+        d0, d1 = r["per_pass"][0]["defect"], r["per_pass"][-1]["defect"]
+        a, b = s["coarse_full_replay"], s["full_replay"]
+        rows.append(f"| {name} | {s['coarse']['duration_s']:.2f} -> {s['duration_s']:.2f} | {r['passes']} "
+                    f"({'yes' if r['converged'] else 'no'}) | {d0['velocity']:.2g}, {d0['rates']:.2g} -> "
+                    f"{d1['velocity']:.2g}, {d1['rates']:.2g} | {a['velocity']:.2f} -> {b['velocity']:.2f}, "
+                    f"{a['attitude']:.1f} -> {b['attitude']:.1f}, {a['position']:.1f} -> {b['position']:.1f} |")
+    return (f"Run of {p['date']} at commit `{p['commit']}` (`{p['command']}`), the cases of the table above:\n\n"
+            + "\n".join(rows) + "\n")
+
+
 def section_times(snap) -> str:
     """The cases' times and iteration counts of docs/performance.md."""
     m = snap["model"]
     rows = ["| case | collocation points | IPOPT iterations | solve [s] | transcription error: velocity [m/s], "
-            "attitude [rad] | full-model replay [s] |", "|---|---|---|---|---|---|"]
+            "attitude [rad] | refinement: passes, [s] | full-model replay [s] |", "|---|---|---|---|---|---|---|"]
     for name in ORDER:
         s = snap["cases"][name]
         c = s["coarse"]
         te = c["transcription_error"]
+        r = s.get("refinement") or {}
+        ref = f"{r['passes']}, {r['wall_s']:.0f}" if r.get("per_pass") else "-"
         rows.append(f"| {name} | {c.get('points', '-')} | {c['iterations']} | {c['solve_s']:.1f} | "
-                    f"{te['velocity']:.1e}, {te['attitude']:.1e} | {s['full_replay']['wall_s']:.1f} |")
+                    f"{te['velocity']:.1e}, {te['attitude']:.1e} | {ref} | {s['full_replay']['wall_s']:.1f} |")
     p = snap["provenance"]
     load_txt = f", load {p['load_at_end']:.1f} at its end" if p.get("load_at_end") is not None else ""
     return (f"`.venv/bin/python docs/gen_maneuver.py --run` of {p['date']} at `{p['commit']}` (2 cores{load_txt}): "
@@ -125,7 +152,8 @@ def section_times(snap) -> str:
             f"{len(m['grid_kn'])} steady flights and their linear models); then per case:\n\n" + "\n".join(rows) + "\n")
 
 
-SECTIONS = {"cases": ("cases", section_cases), "times": ("times", section_times)}
+SECTIONS = {"cases": ("cases", section_cases), "refinement": ("refinement", section_refinement),
+            "times": ("times", section_times)}
 
 
 def render(page_text: str, snap: dict, which: str) -> str:
@@ -142,11 +170,12 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--run", action="store_true", help="solve the cases and write the snapshot")
     ap.add_argument("--note", default="", help="why the run was made, on what machine")
+    ap.add_argument("--refine", type=int, default=0, metavar="N", help="refine each case in at most N passes")
     args = ap.parse_args(argv)
     if args.run:
         if not args.note:
             ap.error("--run needs a --note")
-        snap = run(args.note)
+        snap = run(args.note, args.refine)
         SNAPSHOT.write_text(json.dumps(snap, indent=2) + "\n")
     snap = load()
     for which, page in PAGES.items():

@@ -97,13 +97,13 @@ CASES: dict[str, Callable] = {"accel-decel": accel_decel, "hurdle-hop": hurdle_h
 
 @dataclass(frozen=True)
 class CaseResult:
-    """A solved case: the reduced-model optimum, the refined one and the replays (dicts of
-    figures, ``summary``)."""
+    """A solved case: the reduced-model optimum, the refined one (the coarse one without a
+    refinement), the refinement's passes (or None), the full model's replay and the ``summary``."""
 
     name: str
     coarse: ManeuverResult
     refined: ManeuverResult
-    replays: list
+    refinement: object
     full_replay: object
     summary: dict
 
@@ -136,10 +136,8 @@ def run_case(name: str, rm, *, problem: ManeuverProblem | None = None, full_mode
     coarse = solve(pb, progress=progress)
     t_coarse = time.perf_counter() - t0
     t0 = time.perf_counter()
-    if refine_iterations > 0:
-        refined, replays = refine(coarse, iterations=refine_iterations, progress=progress)
-    else:
-        refined, replays = coarse, []
+    refinement = refine(coarse, iterations=refine_iterations, progress=progress) if refine_iterations > 0 else None
+    refined = coarse if refinement is None else refinement.result
     t_refine = time.perf_counter() - t0
     target = rm.source.source if full_model is None else full_model
     t0 = time.perf_counter()
@@ -152,22 +150,29 @@ def run_case(name: str, rm, *, problem: ManeuverProblem | None = None, full_mode
                    "points": int(len(coarse.t)),
                    "objective": coarse.objective, "transcription_error": coarse.transcription_error,
                    "active": coarse.active},
-        "refinement": {"passes": len(replays), "wall_s": round(t_refine, 2),
-                       "deviation_per_pass": [r.deviation for r in replays]},
-        "averaged_replay": replays[-1].deviation if replays else None,
+        "refinement": None if refinement is None else {
+            "passes": len(refinement.passes) - 1, "converged": refinement.converged, "wall_s": round(t_refine, 2),
+            "per_pass": [{k: p[k] for k in ("duration", "objective", "iterations", "defect", "step", "proximal", "wall_s")}
+                         for p in refinement.passes],
+            "transcription_error": refined.transcription_error, "active": refined.active},
         "full_replay": {**full.deviation, "states": int(target.states.size), "wall_s": round(t_full, 2)},
         "max_power_kW": float(np.max(refined.output("power")) / 1e3),
         "limit_violations": limit_violations(refined),
         **({"tracking_error_m": tracking_error(refined)} if refined.problem.objective == "tracking" else {}),
         "power_limit_kW": POWER_LIMIT_W / 1e3,
     }
+    if refinement is not None:                         # the coarse optimum flown too: what the refinement gained
+        t0 = time.perf_counter()
+        cf = replay(coarse, target)
+        summary["coarse_full_replay"] = {**cf.deviation, "wall_s": round(time.perf_counter() - t0, 2)}
     if od is not None:
         try:
             od.json(f"maneuver_{name}.json", summary)
             od.figure(f"maneuver_{name}.png", plot_case(name, coarse, refined, full))
         finally:
             od.close()
-    return CaseResult(name=name, coarse=coarse, refined=refined, replays=replays, full_replay=full, summary=summary)
+    return CaseResult(name=name, coarse=coarse, refined=refined, refinement=refinement, full_replay=full,
+                      summary=summary)
 
 
 def describe(summary: dict) -> str:

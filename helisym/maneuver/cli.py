@@ -32,7 +32,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    help="the reduced model's rotor states: condensed (default) or kept")
     p.add_argument("--intervals", type=int, default=None, help="collocation intervals (default the case's)")
     p.add_argument("--refine", type=int, default=0, metavar="N",
-                   help="refinement passes on the averaged model (default 0: replays only)")
+                   help="refine the optimum on the averaged model in at most N passes (default 0: none)")
     p.add_argument("--overwrite", action="store_true", help="replace existing outputs")
     p.add_argument("--progress", action="store_true", help="a line per IPOPT iteration on stderr")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -46,6 +46,7 @@ def run(args) -> int:
     from helisym.maneuver import averaged_model
     from helisym.maneuver.cases import run_case
     from helisym.maneuver.ocp import ManeuverError
+    from helisym.maneuver.replay import RefinementError
     from helisym.maneuver.reduced import DEFAULT_GRID_KN, reduced_model
     from helisym.model.assembly import build_model
 
@@ -61,7 +62,7 @@ def run(args) -> int:
     try:
         res = run_case(args.case, rm, refine_iterations=args.refine, n_intervals=args.intervals, out=args.out,
                        overwrite=args.overwrite, progress=args.progress)
-    except ManeuverError as exc:
+    except (ManeuverError, RefinementError) as exc:
         raise UserError(str(exc)) from None
     s = res.summary
     if args.json:
@@ -71,6 +72,12 @@ def run(args) -> int:
         print(f"{args.case}: {s['duration_s']:.2f} s, {c['iterations']} IPOPT iterations in {c['solve_s']:.1f} s; "
               f"max power {s['max_power_kW']:.0f} kW (limit {s['power_limit_kW']:.0f})")
         print(f"  active: {', '.join(sorted(c['active'])) or 'none'}")
+        if s["refinement"] is not None:
+            r = s["refinement"]
+            last = r["per_pass"][-1]["defect"]
+            print(f"  refined on the averaged model: {c['duration_s']:.2f} s -> {s['duration_s']:.2f} s in {r['passes']} "
+                  f"passes ({r['wall_s']:.0f} s), {'converged' if r['converged'] else 'NOT converged'}; the averaged "
+                  f"model's residual along it {last['velocity']:.3g} m/s, {last['rates']:.3g} rad/s integrated")
         print(f"  full-model replay ({fr['states']} states, {fr['wall_s']:.1f} s): velocity {fr['velocity']:.2f} m/s, "
               f"rates {fr['rates']:.1f} deg/s, attitude {fr['attitude']:.1f} deg, position {fr['position']:.1f} m, "
               f"feedback {fr['feedback']:.1f} deg")

@@ -31,12 +31,12 @@ Every solution is checked: the transcription's error by integrating the reduced 
 over each interval from the collocation state under the optimal controls
 (:attr:`ManeuverResult.transcription_error`); the model's error by replaying the controls on a
 finer model (:func:`replay`: the averaged model, or the full periodic model) with a documented
-stabilizing feedback. :func:`refine` carries a solution to the averaged model: the reduced model's
-error along the finer model's replay is added as the bias ``d(t)`` and the problem solved again,
-until the replay follows the optimum (the correction of a coarse-model optimum on a finer model,
-as in Bottasso, Maisano and Scorcelletti, "Trajectory optimization procedures for rotorcraft
-vehicles, their software implementation, and applicability to models of increasing complexity",
-JAHS 55, 2010).
+stabilizing feedback. :func:`~helisym.maneuver.replay.refine` carries a solution to the averaged
+model: the averaged model's error along the optimum, with its first derivatives, is added as the
+bias ``d`` (:class:`Bias`) and the problem solved again until the optimum is the averaged model's
+(the correction of a coarse-model optimum on a finer model, as in Bottasso, Maisano and
+Scorcelletti, "Trajectory optimization procedures for rotorcraft vehicles, their software
+implementation, and applicability to models of increasing complexity", JAHS 55, 2010).
 """
 from __future__ import annotations
 
@@ -139,8 +139,10 @@ class ManeuverProblem:
         For ``"tracking"``: ``{name: (r, scale)}``, ``r`` a callable of ``t`` [s] returning the
         reference [SI] (numbers; ``T`` is fixed) or its values at the points (``N d + 1``), and
         ``scale`` the error that counts as one.
-    bias : callable, optional
-        ``t -> d`` (6): the reduced model's acceleration bias (set by :func:`refine`).
+    bias : Bias, array or callable, optional
+        The correction ``d`` of the reduced model's stitched rows (:attr:`ReducedModel.n_bias`):
+        a :class:`Bias` (first order, set by :func:`helisym.maneuver.replay.refine`), its values
+        per point ``(N d + 1, n_bias)``, or ``t -> d`` (a fixed duration).
     initial_guess : ManeuverResult, optional
         A solution to start from (interpolated onto this grid); default the start held.
     via : sequence of mappings
@@ -299,19 +301,25 @@ class ManeuverResult:
 
 @dataclass(frozen=True)
 class Bias:
-    """A first-order correction of the reduced model's rotor-and-airframe acceleration (and of the
-    kept rotor states' rates) at each
-    point ``i`` of the grid: ``d_i(x, u) = d0_i + Dx_i (x - x_i) + Du_i (u - u_i)``, the finer
-    model's acceleration less the reduced model's and its Jacobians' difference, taken along a
-    replay (:func:`helisym.maneuver.replay.refine`).
+    """A first-order correction of the reduced model's stitched rows (the rotor-and-airframe
+    acceleration, the kept rotor states' rates, the shaft power) at each point ``i`` of the grid:
+    ``d_i(x, u) = d0_i + Dx_i (x - x_i) + Du_i (u - u_i)``, the finer model's rows less the reduced
+    model's and their Jacobians' difference at the points of an optimum
+    (:func:`helisym.maneuver.replay.refine`).
 
     Attributes
     ----------
     d0 : (n_pts, n_d)
         ``n_d`` the reduced model's :attr:`~helisym.maneuver.reduced.ReducedModel.n_bias`.
     x, u : (n_pts, n_x), (n_pts, 4)
-        The replay's states and controls where the correction was taken.
+        The states and controls where the correction was taken.
     dx, du : (n_pts, n_d, n_x), (n_pts, n_d, 4)
+    proximal : float
+        The weight of a proximal term added to the objective, ``proximal`` times the mean over
+        the points of ``|(x - x_i) / s_x|^2 + |(u - u_i) / s_u|^2`` (the states' and blade pitch's
+        scales): it keeps the solve near the points where the first-order correction holds (a
+        trust region) and vanishes at a fixed point of :func:`~helisym.maneuver.replay.refine`;
+        default 0.
     """
 
     d0: np.ndarray
@@ -319,6 +327,7 @@ class Bias:
     u: np.ndarray
     dx: np.ndarray
     du: np.ndarray
+    proximal: float = 0.0
 
     def expression(self, X, U, n_pts: int):
         """The correction at the decision variables ``X`` (n_x, n_pts), ``U`` (4, n_pts)."""
@@ -357,12 +366,17 @@ _CONTROL_SCALE = 0.05
 
 
 def _state_scales(rm: ReducedModel) -> np.ndarray:
-    """Scales of the states: :data:`_STATE_SCALE` for the body; for the rotor states kept, the
-    largest magnitude of their block over the grid's steady flights, the blade-mode rates
-    ``rotor_q_dot`` the rotor speed times their modes' (they vanish in steady flight)."""
+    """Scales of the states: :data:`_STATE_SCALE` for the body; for the rotor states kept,
+    :func:`rotor_state_scales`."""
     if rm.n_states == 12:
         return _STATE_SCALE.copy()
-    kept = rm.info["kept_index"]
+    return np.concatenate([_STATE_SCALE, rotor_state_scales(rm, rm.info["kept_index"])])
+
+
+def rotor_state_scales(rm: ReducedModel, index) -> np.ndarray:
+    """Scales of the averaged model's states ``index`` (rotor, inflow, tail, airfoil): the largest
+    magnitude of their block over the grid's steady flights, the blade-mode rates ``rotor_q_dot``
+    the rotor speed times their modes' (they vanish in steady flight); at least 1e-3."""
     src = rm.source.source
     lay = src.states
     ys = np.abs(np.asarray([e.x[:lay.size] for e in rm.equilibria]))
@@ -370,8 +384,7 @@ def _state_scales(rm: ReducedModel) -> np.ndarray:
     block = {b.name: float(np.max(ys[:, lay.slice(b.name)])) for b in lay.blocks}
     if "rotor_q" in block:
         block["rotor_q_dot"] = max(block.get("rotor_q_dot", 0.0), omega * block["rotor_q"])
-    out = np.array([max(block[_block_of(lay, i)], 1e-3) for i in kept])
-    return np.concatenate([_STATE_SCALE, out])
+    return np.array([max(block[_block_of(lay, i)], 1e-3) for i in index])
 
 
 def _block_of(lay, i):
@@ -525,9 +538,20 @@ class _Transcription:
         # the body rates' mean square per 0.2 rad/s: with the control rates, the regularization of
         # the time and tracking objectives (the lateral axes are otherwise free in a longitudinal task)
         ride = self.integral(ca.sum1(self.X[3:6, :] ** 2) / 0.04)
-        obj = pb.objective
+        J = self._objective(effort, ride)
+        if isinstance(pb.bias, Bias) and pb.bias.proximal > 0.0:
+            sx = ca.DM(_state_scales(pb.model))
+            dev = ca.sum1(((self.X - ca.DM(pb.bias.x.T)) / ca.repmat(sx, 1, self.n_pts)) ** 2)
+            dev = dev + ca.sum1(((self.U - ca.DM(pb.bias.u.T)) / _CONTROL_SCALE) ** 2)
+            J = J + pb.bias.proximal * ca.sum2(dev) / self.n_pts
         if self.free_T:
             opti.subject_to(opti.bounded(self.t_lo, T, self.t_hi))
+        return J
+
+    def _objective(self, effort, ride):
+        """The problem's own objective (time, effort, tracking or an integral), regularized."""
+        pb, T = self.pb, self.T
+        obj = pb.objective
         if obj == "time":
             return T + RATE_PENALTY * self.t_hi * (effort + ride)
         if obj == "effort":

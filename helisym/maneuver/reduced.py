@@ -31,8 +31,9 @@ the 3 positions and folds the rest in, from the same physics:
 At each grid speed the reduced model is exact to first order (its steady flight and linear model
 are the averaged model's, condensed); between and away from them its error is measured against the
 averaged model in ``tests/maneuver/test_reduced_model.py`` and stated in ``docs/maneuver.md``. A
-bias ``d`` (6) added to the rotor-and-airframe acceleration is the correction by which a solution is
-carried to a finer model (:func:`helisym.maneuver.ocp.refine`).
+bias ``d`` added to every stitched row (the rotor-and-airframe acceleration, the kept rotor
+states' rates, the shaft power) is the correction by which a solution is carried to a finer model
+(:func:`helisym.maneuver.replay.refine`).
 
 The state is ``x = [u, v, w, p, q, r, phi, theta, psi, x_n, y_e, z_d]`` (body velocity [m/s], body
 rates [rad/s], Euler angles [rad], north-east-down position [m]); the control the blade pitch
@@ -81,13 +82,13 @@ class ReducedModel:
     ----------
     f : casadi.Function
         ``f(x, u, d) -> x_dot`` (SX): ``x`` :attr:`states`, ``u`` (4) blade pitch [rad], ``d``
-        (:attr:`n_bias`) bias of the rotor-and-airframe acceleration ([m/s^2] and [rad/s^2]) and of
-        the rotor states' rates.
+        (:attr:`n_bias`) bias of the rotor-and-airframe acceleration ([m/s^2] and [rad/s^2]), of
+        the kept rotor states' rates and, last, of the shaft power [W].
     outputs : casadi.Function
         ``outputs(x, u, d) -> y`` (6) :data:`REDUCED_OUTPUTS`.
     accel : casadi.Function
-        ``accel(x, u) -> a`` (:attr:`n_bias`): the stitched rotor-and-airframe acceleration and the
-        rotor states' rates, without the bias.
+        ``accel(x, u) -> a`` (:attr:`n_bias`): the stitched rotor-and-airframe acceleration, the
+        kept rotor states' rates and the shaft power, without the bias (the rows ``d`` corrects).
     grid_kn : tuple of float
         Airspeeds of the stitching [kn].
     states : Layout
@@ -112,7 +113,8 @@ class ReducedModel:
 
     @property
     def n_bias(self) -> int:
-        """The size of the bias ``d``: the 6 body accelerations and the rates of the rotor states kept."""
+        """The size of the bias ``d``: the 6 body accelerations, the rates of the rotor states kept
+        and the shaft power."""
         return int(self.f.size1_in(2))
 
     @property
@@ -237,7 +239,7 @@ def reduced_model(mm: ManeuverModel, *, grid_kn: Sequence[float] = DEFAULT_GRID_
     n_ref = 9 + n_k
     x = ca.SX.sym("x", n_x)
     u = ca.SX.sym("u", 4)
-    d = ca.SX.sym("d", n_r)                                   # the bias of every stitched row
+    d = ca.SX.sym("d", n_r + 1)                               # the bias of every stitched row
     vel, om, att, xk = x[0:3], x[3:6], x[6:9], x[12:]
     sigma = ca.fmin(ca.fmax(x[0], float(u_grid[0])), float(u_grid[-1]))
     c = sched(sigma)
@@ -255,11 +257,12 @@ def reduced_model(mm: ManeuverModel, *, grid_kn: Sequence[float] = DEFAULT_GRID_
     a = a0 + ca.mtimes(Ja, ds) + ca.mtimes(Ju, du)            # (6 + n_k): body accelerations, fast rates
     body = _exact_terms(vel, om, att, inertia) + a[0:6] + d[0:6]
     v_e = earth_velocity(vel, att)
-    xdot = ca.vertcat(body, euler_rates(att[0], att[1], om[0], om[1], om[2]), v_e, a[6:] + d[6:])
+    xdot = ca.vertcat(body, euler_rates(att[0], att[1], om[0], om[1], om[2]), v_e, a[6:n_r] + d[6:n_r])
     power = P0 + ca.dot(Jp, ds) + ca.dot(Jpu, du)
+    a = ca.vertcat(a, power)
     g_speed = ca.sqrt(v_e[0] ** 2 + v_e[1] ** 2 + 1e-12)
     speed = ca.sqrt(ca.sumsqr(vel) + 1e-12)                   # smooth at rest (its derivatives finite)
-    outs = ca.vertcat(power, -(a[2] + d[2]) / G0, speed, -x[11], g_speed, ca.atan2(-v_e[2], g_speed))
+    outs = ca.vertcat(a[n_r] + d[n_r], -(a[2] + d[2]) / G0, speed, -x[11], g_speed, ca.atan2(-v_e[2], g_speed))
     f = ca.Function("reduced_f", [x, u, d], [xdot], ["x", "u", "d"], ["x_dot"])
     outputs = ca.Function("reduced_outputs", [x, u, d], [outs], ["x", "u", "d"], ["y"])
     accel = ca.Function("reduced_accel", [x, u], [a], ["x", "u"], ["a"])

@@ -14,9 +14,13 @@ any model error, however small)::
 ``docs/maneuver.md``). The deviation of the replay from the optimum and the feedback's share of the
 control are reported (:class:`Replay`): they measure the reduced model's error on that maneuver.
 
-:func:`refine` removes it on the averaged model: the reduced model's acceleration error along the
-replay becomes the bias ``d`` of the problem, which is solved again (warm), until the replay's
-deviation stops falling (defect correction of a coarse-model optimum on a finer model).
+:func:`refine` removes the part of it that is the stitching's: the averaged model, its rotor
+states that the reduced model condenses at their equilibrium, is evaluated at the optimum's
+points; its error there and the error's derivatives become the first-order bias ``d`` of the
+problem, which is solved again (warm) until the optimum stops moving and flies the averaged
+model (modifier adaptation; :func:`refine`). What remains in a replay is then the rotor's
+dynamics (the reduced model's rotor follows the body at once) and, on the full model, the
+periodic blade passage.
 """
 from __future__ import annotations
 
@@ -29,10 +33,10 @@ import numpy as np
 from scipy.linalg import solve_continuous_are
 
 from helisym.maneuver.model import ManeuverModel, earth_velocity, equilibrium
-from helisym.maneuver.ocp import Bias, ManeuverResult, solve
-from helisym.maneuver.reduced import _exact_terms, quasi_static
+from helisym.maneuver.ocp import Bias, ManeuverResult, _state_scales, rotor_state_scales, solve
+from helisym.maneuver.reduced import _exact_terms, averaged_power, quasi_static
 
-__all__ = ["Replay", "feedback_gain", "replay", "refine", "FEEDBACK_WEIGHTS", "REFINE_SCALES"]
+__all__ = ["Replay", "Refinement", "RefinementError", "feedback_gain", "replay", "refine", "FEEDBACK_WEIGHTS", "REFINE_TOLERANCE"]
 
 #: The regulator's weights: the deviation that costs as much as 0.02 rad of blade pitch on each
 #: channel -- velocity 1 m/s, rates 0.1 rad/s, attitude 0.05 rad, position 3 m.
@@ -201,94 +205,304 @@ def replay(res: ManeuverResult, target="averaged", *, gain: np.ndarray | None = 
                   states=np.asarray(ys))
 
 
-#: The tracking scales of :func:`refine`: the deviation from the coarse optimum that counts as one
-#: -- velocity 0.5 m/s, attitude 0.02 rad, position 1 m.
-REFINE_SCALES = {"u": 0.5, "v": 0.5, "w": 0.5, "phi": 0.02, "theta": 0.02, "psi": 0.02, "x_n": 1.0, "y_e": 1.0,
-                 "z_d": 1.0}
+class RefinementError(RuntimeError):
+    """The refinement cannot evaluate the finer model at an optimum's points (its rotor has no
+    equilibrium near them)."""
 
 
-def refine(res: ManeuverResult, *, iterations: int = 4, tol: float = 0.2, progress: bool = False, **solve_kw):
-    """Carry an optimum of the reduced model to the averaged model it was built from (module docstring).
+#: Stopping test of :func:`refine`. The finer model's residual along the optimum integrated over
+#: the maneuver -- the velocity [m/s] and the body rates [rad/s] it would change and, with the rotor
+#: states kept, their change over their scales -- and its largest shaft-power residual [W] (a limit
+#: is on the power at every point): the optimum flies the finer
+#: model. The last pass's change of the duration [s] and of the states over their scales (0.01:
+#: 0.1 m/s, 0.1 deg, 0.5 m): it has stopped moving towards the finer model's optimum.
+REFINE_TOLERANCE = {"velocity": 5e-3, "rates": 1e-3, "power": 1e3, "rotor": 1e-2, "duration": 5e-3, "state": 1e-2}
 
-    The coarse optimum fixes the maneuver's timing (its duration and phase lengths) and its
-    trajectory. Each pass replays the current controls on the averaged model, takes the reduced
-    model's error along the replay -- in the rotor-and-airframe acceleration and, with the rotor
-    states kept, in their rates: its value and its Jacobians (:class:`~helisym.maneuver.ocp.Bias`) --
-    and solves for the controls that fly the coarse trajectory (:data:`REFINE_SCALES`) on the
-    corrected reduced model with every constraint of the problem kept. It stops when the replay's
-    largest velocity deviation from the optimum it flies is below ``tol`` [m/s] or after
-    ``iterations`` passes; a pass that makes that deviation larger ends the refinement with the
-    best one.
+
+@dataclass(frozen=True)
+class Refinement:
+    """The passes of :func:`refine`.
+
+    Attributes
+    ----------
+    result : ManeuverResult
+        The refined optimum (the reduced model with the last bias).
+    passes : list of dict
+        Per pass ``k`` (0 the coarse optimum): ``defect`` -- the finer model's residual along that
+        pass's optimum: its largest ``acceleration`` [m/s^2], ``angular`` [rad/s^2] and ``power``
+        [kW], its integrals over the maneuver ``velocity`` [m/s] and ``rates`` [rad/s] and, with
+        rotor states kept, ``rotor`` (the integral of their rates over their scales) --, ``step`` (the change from
+        the pass before: ``duration`` [s], ``state`` over the states' scales), ``proximal`` (the
+        weight of the solve that gave it), ``duration`` [s], ``objective``, ``iterations`` (of
+        IPOPT), ``newton`` and ``jacobians`` (the equilibria's iterations and exact point
+        Jacobians) and ``wall_s`` (the finer model's evaluation and the next pass's solve).
+    converged : bool
+        The last pass's defect and step within :data:`REFINE_TOLERANCE`.
+    states : numpy.ndarray
+        The averaged model's states at the refined optimum's points (the rotor states not kept at
+        their quasi-static equilibrium), ``(len(t), n)``.
+    """
+
+    result: ManeuverResult
+    passes: list
+    converged: bool
+    states: np.ndarray
+
+
+class _QuasiStaticAveraged:
+    """The averaged model seen from the reduced model: its rotor states that the reduced model
+    condenses at their equilibrium for the given body state and blade pitch (solved by Broyden's
+    method, :meth:`states`), its rotor-and-airframe acceleration, kept rotor rates and shaft power there
+    and their derivatives with the rest eliminated (the implicit-function theorem, as
+    :func:`~helisym.maneuver.reduced.quasi_static`)."""
+
+    def __init__(self, rm, p, workers: int = 2):
+        mm = rm.source
+        lay = mm.states
+        self.rm = rm
+        self.body = [lay.index(n) for n in _BODY_NAMES]
+        self.pos = list(range(lay.size - 3, lay.size))
+        self.kept = list(rm.info["kept_index"])
+        fast = [i for i in range(lay.size - 3) if i not in self.body]
+        self.rest = [i for i in fast if i not in self.kept]
+        left = [i for i in range(lay.size) if i not in self.rest]
+        self.cols = [left.index(i) for i in self.body + self.pos + self.kept]   # the reduced model's order
+        self.n_y = lay.size
+        y, u = ca.MX.sym("y", lay.size), ca.MX.sym("u", 4)
+        yd = mm.f(y, u, ca.DM(p))
+        Yb = y[self.body]
+        a = ca.vertcat(yd[self.body[0:6]] - _exact_terms(Yb[0:3], Yb[3:6], Yb[6:9], rm.inertia), yd[self.kept],
+                       averaged_power(mm)(y, u, ca.DM(p)))
+        self.workers = workers
+        self._grid_inv = None
+        self._g = ca.Function("rest_rates", [y, u], [yd[self.rest]])
+        self._j = ca.Function("fine", [y, u], [a, ca.jacobian(a, y), ca.jacobian(a, u), ca.jacobian(yd, y),
+                                               ca.jacobian(yd, u)])
+        xr, ur = ca.SX.sym("x", rm.n_states), ca.SX.sym("u", 4)
+        ar = rm.accel(xr, ur)
+        self._red = ca.Function("reduced", [xr, ur], [ar, ca.jacobian(ar, xr), ca.jacobian(ar, ur)])
+        eqs = rm.equilibria
+        self._u_grid = np.asarray([e.x[self.body[0]] for e in eqs])
+        self._z_grid = np.asarray([e.x[self.rest] for e in eqs])
+        self._scale = rotor_state_scales(rm, self.rest)
+
+    def _mapped(self, fn, n):
+        return fn.map(n, "thread", self.workers) if self.workers > 1 else fn.map(n)
+
+    def _rest_inverse(self, Y, u):
+        """The inverse of the rest block of the Jacobian at the points ``Y``, ``u``."""
+        n = len(Y)
+        fy = np.asarray(self._mapped(self._j, n)(Y.T, u.T)[3], float)
+        return np.linalg.inv(np.stack([fy[:, k * self.n_y:(k + 1) * self.n_y][np.ix_(self.rest, self.rest)]
+                                       for k in range(n)]))
+
+    def grid_inverse(self, x) -> np.ndarray:
+        """The inverse of the rest block of the Jacobian at the grid's steady flight nearest in
+        forward speed to each point of ``x`` (the first Newton matrices where nothing better is known)."""
+        if self._grid_inv is None:
+            Y = np.asarray([e.x for e in self.rm.equilibria])
+            U = np.asarray([e.u for e in self.rm.equilibria])
+            self._grid_inv = self._rest_inverse(Y, U)
+        near = np.argmin(np.abs(x[:, 0:1] - self._u_grid[None, :]), axis=1)
+        return self._grid_inv[near]
+
+    def states(self, x, u, z0=None, inverse=None, tol=1e-10, max_iter=80):
+        """The averaged model's states at the reduced states ``x`` (n, n_x) and pitch ``u`` (n, 4):
+        the rest solved point by point from ``z0`` (default the grid's steady flights interpolated
+        in forward speed) by Broyden's method on the inverse of the rest block of the Jacobian,
+        from ``inverse`` (n, n_rest, n_rest; default :meth:`grid_inverse`), the exact inverse taken
+        at a point whose steps stop shrinking. Returns the states and the numbers of iterations and
+        of point Jacobians."""
+        n = len(x)
+        Y = np.zeros((n, self.n_y))
+        Y[:, self.body] = x[:, 0:9]
+        Y[:, self.pos] = x[:, 9:12]
+        Y[:, self.kept] = x[:, 12:]
+        if not self.rest:
+            return Y, (0, 0)
+        if z0 is None:
+            z0 = np.column_stack([np.interp(x[:, 0], self._u_grid, self._z_grid[:, j])
+                                  for j in range(len(self.rest))])
+        Y[:, self.rest] = z0
+        H = (self.grid_inverse(x) if inverse is None else inverse).copy()
+        rest = self.rest
+
+        def residual(idx):
+            return np.asarray(self._mapped(self._g, idx.size)(Y[idx].T, u[idx].T), float).T
+
+        todo = np.arange(n)                                    # the points not converged
+        r = residual(todo)
+        best = np.full(n, np.inf)
+        stall = np.zeros(n, int)
+        n_jac = 0
+        for it in range(1, max_iter + 1):
+            stale = stall[todo] >= 4
+            if np.any(stale):                                  # exact Jacobians where Broyden stalls
+                k = todo[stale]
+                H[k] = self._rest_inverse(Y[k], u[k])
+                n_jac += k.size
+                stall[k] = 0
+            step = -np.einsum("kij,kj->ki", H[todo], r)
+            Y[np.ix_(todo, rest)] += step
+            size = np.max(np.abs(step) / self._scale, axis=1)
+            if not np.all(np.isfinite(size)):
+                break
+            done = size < tol
+            r_new = residual(todo[~done]) if not np.all(done) else np.zeros((0, len(rest)))
+            keep = todo[~done]
+            s_k, dr = step[~done], r_new - r[~done]
+            Hdr = np.einsum("kij,kj->ki", H[keep], dr)
+            sH = np.einsum("ki,kij->kj", s_k, H[keep])
+            den = np.einsum("ki,ki->k", s_k, Hdr)
+            ok = np.abs(den) > 1e-300
+            H[keep[ok]] += np.einsum("ki,kj->kij", (s_k - Hdr)[ok] / den[ok, None], sH[ok])
+            stall[keep] = np.where(size[~done] < 0.5 * best[keep], 0, stall[keep] + 1)
+            best[keep] = np.minimum(best[keep], size[~done])
+            todo, r = keep, r_new
+            if todo.size == 0:
+                return Y, (it, n_jac)
+        raise RefinementError(f"refine: the rotor's quasi-static states did not converge in {max_iter} iterations at "
+                           f"{todo.size} of {n} points (smallest step {np.max(best[todo]):.2e} of their scale): "
+                           "no equilibrium of the rotor near the optimum's body states")
+
+    def condensed(self, Y, x, u):
+        """At the points: the finer model's rows (n, n_bias) less the reduced model's, and the
+        Jacobians' difference in the reduced coordinates; the rest block's inverse (the next chord)."""
+        n = len(Y)
+        out = [np.asarray(v, float) for v in self._mapped(self._j, n)(Y.T, u.T)]
+        a, ay, au, fy, fu = out
+        ny = self.n_y
+        d0, dx, du, inv = [], [], [], []
+        for k in range(n):
+            A = fy[:, k * ny:(k + 1) * ny]
+            Cy = ay[:, k * ny:(k + 1) * ny]
+            _, _, jx, ju = quasi_static(A, fu[:, 4 * k:4 * k + 4], Cy, au[:, 4 * k:4 * k + 4], self.rest)
+            ar, rx, ru = (np.asarray(v, float) for v in self._red(x[k], u[k]))
+            d0.append(a[:, k] - ar.ravel())
+            dx.append(jx[:, self.cols] - rx)
+            du.append(ju - ru)
+            if self.rest:
+                inv.append(np.linalg.inv(A[np.ix_(self.rest, self.rest)]))
+        return np.asarray(d0), np.asarray(dx), np.asarray(du), (np.asarray(inv) if self.rest else None)
+
+
+def _defect(d_new, d_applied, res):
+    """The finer model's residual along the optimum ``res``: the bias it needs less the bias it
+    had; its largest values and its integrals over the maneuver (trapezoidal over the points)."""
+    rm = res.problem.model
+    e = np.abs(d_new - d_applied)
+    drift = np.trapezoid(e, res.t, axis=0)
+    n_k = rm.n_states - 12
+    out = {"acceleration": float(e[:, 0:3].max()), "angular": float(e[:, 3:6].max()),
+           "velocity": float(drift[0:3].max()), "rates": float(drift[3:6].max()), "power": float(e[:, -1].max() / 1e3)}
+    if n_k:
+        out["rotor"] = float(np.max(drift[6:6 + n_k] / _state_scales(rm)[12:]))
+    return out
+
+
+def _step(prev: ManeuverResult, cur: ManeuverResult) -> dict:
+    """How far a pass moved the optimum: the duration [s] and the largest state change over the
+    states' scales at the same points."""
+    sx = _state_scales(cur.problem.model)
+    return {"duration": float(abs(cur.duration - prev.duration)),
+            "state": float(np.max(np.abs(cur.x - prev.x) / sx))}
+
+
+def _feasible(defect) -> bool:
+    """The optimum flies the finer model (the residual's part of the stopping test)."""
+    tol = REFINE_TOLERANCE
+    return (defect["velocity"] <= tol["velocity"] and defect["rates"] <= tol["rates"]
+            and defect["power"] <= tol["power"] / 1e3 and defect.get("rotor", 0.0) <= tol["rotor"])
+
+
+def _converged(defect, step) -> bool:
+    tol = REFINE_TOLERANCE
+    return _feasible(defect) and step["duration"] <= tol["duration"] and step["state"] <= tol["state"]
+
+
+def refine(res: ManeuverResult, *, iterations: int = 12, proximal: float = 1.0,
+           workers: int = 2, progress: bool = False, **solve_kw) -> Refinement:
+    """Carry an optimum of the reduced model to the averaged model it was stitched from.
+
+    Defect correction with first-order modifiers (modifier adaptation: Marchetti, Chachuat and
+    Bonvin, "Modifier-adaptation methodology for real-time optimization", Ind. Eng. Chem. Res. 48,
+    2009; in rotorcraft trajectory optimization, the correction of a coarse-model optimum on a finer
+    model of Bottasso, Maisano and Scorcelletti, JAHS 55, 2010). At every point ``i`` of the current
+    optimum ``(x_i, u_i)`` the averaged model is evaluated with the rotor states the reduced model
+    condenses at their equilibrium (quasi-static; all of them kept with ``rotor="dynamic"``): its
+    rotor-and-airframe acceleration, kept rotor rates and shaft power ``a_f`` and their derivatives
+    in the reduced coordinates. The bias of the next pass is
+
+        d_i(x, u) = a_f(x_i, u_i) - a_r(x_i, u_i) + (J_f - J_r)_i [x - x_i; u - u_i],
+
+    and the same problem (objective, limits, free duration) is solved again from the current
+    optimum. At a fixed point the bias is exact with its first derivatives, so the optimum's
+    conditions are those of the problem posed on the averaged model with the rotor quasi-static:
+    the refined optimum is that problem's, not an approximation of it. The stopping test is the
+    defect -- the finer model's residual along the optimum, the bias it needs less the bias it had
+    -- and the last pass's change of the optimum within :data:`REFINE_TOLERANCE`.
+
+    Parameters
+    ----------
+    res : ManeuverResult
+        The coarse optimum (its problem without a bias).
+    iterations : int
+        Passes at most (solves of the corrected problem).
+    proximal : float
+        The first weight of the proximal term (:attr:`~helisym.maneuver.ocp.Bias.proximal`) that
+        keeps each pass near the points where its correction was taken (a trust region), divided
+        by 4 after a pass that reduced the defect and multiplied by 4 after one that did not; 0
+        none. It vanishes at the fixed point, which it leaves where it is.
+    workers : int
+        Threads for the finer model's evaluation at the points.
+    progress : bool
+        A line per pass on standard error.
+    solve_kw :
+        Passed to :func:`~helisym.maneuver.ocp.solve`.
 
     Returns
     -------
-    (ManeuverResult, list of Replay)
-        The refined optimum (the best pass) and the replays of every pass.
+    Refinement
     """
+    if not proximal >= 0.0:
+        raise ValueError(f"proximal: got {proximal!r}; expected a weight >= 0")
+    if res.problem.bias is not None:
+        raise ValueError("refine: the optimum already carries a bias; refine the coarse optimum")
     rm = res.problem.model
-    mm = rm.source
-    lay = mm.states
-    body = [lay.index(n) for n in _BODY_NAMES]
-    x, u = ca.SX.sym("x", rm.n_states), ca.SX.sym("u", 4)
-    ar_x = rm.accel(x, u)
-    a_red = ca.Function("a_red", [x, u], [ar_x, ca.jacobian(ar_x, x), ca.jacobian(ar_x, u)])
-    ym, um = ca.MX.sym("y", mm.n_states), ca.MX.sym("u", 4)
-    eq = _start_state(res)
-    yd = mm.f(ym, um, ca.DM(eq.p))
-    Yb = ym[body]
-    kept = list(rm.info["kept_index"])
-    # the body accelerations less the exact terms, and the rates of the rotor states kept
-    af_y = ca.vertcat(yd[body[0:6]] - _exact_terms(Yb[0:3], Yb[3:6], Yb[6:9], rm.inertia), yd[kept])
-    fast = [i for i in range(lay.size - 3) if i not in body]
-    pos = list(range(lay.size - 3, lay.size))
-    rest = [i for i in fast if i not in kept]
-    left = [i for i in range(lay.size) if i not in rest]             # the columns quasi_static keeps
-    cols = [left.index(i) for i in body + pos + kept]                # in the reduced model's order
-    a_fine = ca.Function("a_fine", [ym, um], [af_y, ca.jacobian(af_y, ym), ca.jacobian(af_y, um),
-                                              ca.jacobian(yd, ym), ca.jacobian(yd, um)])
-
-    def fine_in_reduced(y_i, u_i):
-        """The averaged model's acceleration and its Jacobians in the reduced model's coordinates
-        (the rotor states condensed where the reduced model condenses them)."""
-        a, ay, au, fy, fu = (np.asarray(v, float) for v in a_fine(y_i, u_i))
-        _, _, jx, ju = quasi_static(fy, fu, ay, au, rest)      # columns: the states but the rest
-        return a.ravel(), jx[:, cols], ju
-    ends = res.t[res.interval_ends()]
-    n_ph = len(res.problem.via) + 1
-    per = res.problem.n_intervals // n_ph
-    phases = tuple(float(v) for v in np.diff(ends[::per]))
-    names = rm.states.names
-    reference = {k: (res.x[:, names.index(k)], sc) for k, sc in REFINE_SCALES.items()}
-    replays, best, best_dev = [], res, math.inf
-    cur = res
+    fine = _QuasiStaticAveraged(rm, _start_state(res).p, workers=workers)
+    cur, passes = res, []
+    Y, inv, bias = None, None, None
+    converged = False
+    rho, weight, prev, last_defect = proximal, proximal, None, math.inf
     for k in range(iterations + 1):
-        rp = replay(cur, "averaged")
-        dev = rp.deviation["velocity"] if rp.deviation["completed"] else math.inf
-        replays.append(rp)
+        t0 = time.perf_counter()
+        z0 = None if Y is None or len(Y) != len(cur.t) else Y[:, fine.rest]
+        Y, (newton, jacobians) = fine.states(cur.x, cur.u, z0, inv if z0 is not None else None)
+        d0, dx, du, inv = fine.condensed(Y, cur.x, cur.u)
+        applied = cur.d if cur.d is not None else np.zeros_like(d0)
+        defect = _defect(d0, applied, cur)
+        step = None if prev is None else _step(prev, cur)
+        row = {"defect": defect, "step": step, "duration": cur.duration, "objective": cur.objective,
+               "iterations": cur.iterations, "proximal": weight if k else None, "newton": newton,
+               "jacobians": jacobians}
+        # converged: the optimum of a pass without the proximal term flies the finer model and moved little
+        converged = step is not None and cur.problem.bias.proximal == 0.0 and _converged(defect, step)
         if progress:
             import sys
 
-            off = float(np.max(np.abs(rp.x[:, 0:3] - res.x[:len(rp.t), 0:3])))
-            print(f"  refinement pass {k}: replay deviation {rp.deviation}; from the coarse optimum {off:.3g} m/s",
-                  file=sys.stderr)
-        if dev < best_dev:
-            best, best_dev = cur, dev
-        elif k > 0:
-            break                                      # no longer improving
-        if dev <= tol or k == iterations:
+            print(f"  refinement pass {k}: duration {cur.duration:.3f} s, defect {defect}, step {step}", file=sys.stderr)
+        if converged or k == iterations:
+            row["wall_s"] = time.perf_counter() - t0
+            passes.append(row)
             break
-        if not rp.deviation["completed"]:
-            raise RuntimeError(f"refine: the replay on the averaged model diverged at t = {rp.t[-1]:.2f} s; the "
-                               "reduced model is too far from it on this maneuver")
-        d0, dx, du = [], [], []
-        for i in range(len(rp.t)):
-            af, fx, fu = fine_in_reduced(rp.states[i], rp.u[i])
-            ar, rx, ru = (np.asarray(v, float) for v in a_red(rp.x[i], rp.u[i]))
-            d0.append(af - ar.ravel())
-            dx.append(fx - rx)
-            du.append(fu - ru)
-        bias = Bias(d0=np.asarray(d0), x=rp.x.copy(), u=rp.u.copy(), dx=np.asarray(dx), du=np.asarray(du))
-        pb = replace(res.problem, bias=bias, initial_guess=cur, objective="tracking", reference=reference,
-                     duration=res.duration, phase_durations=phases)
-        cur = solve(pb, **solve_kw)
-    return best, replays
+        if k and rho > 0.0:                            # the trust region: wider after a pass that helped
+            rho = rho / 2.0 if defect["velocity"] < last_defect else rho * 4.0
+        last_defect = defect["velocity"]
+        # once the optimum flies the finer model, a pass without the proximal term: its fixed point
+        # is the finer model's optimum, not the trust region's
+        weight = 0.0 if _feasible(defect) else rho
+        bias = Bias(d0=d0, x=cur.x.copy(), u=cur.u.copy(), dx=dx, du=du, proximal=weight)
+        prev, cur = cur, solve(replace(res.problem, bias=bias, initial_guess=cur), **solve_kw)
+        row["wall_s"] = time.perf_counter() - t0
+        passes.append(row)
+    return Refinement(result=cur, passes=passes, converged=converged, states=Y)

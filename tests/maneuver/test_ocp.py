@@ -120,12 +120,12 @@ def test_bias_enters_as_a_first_order_correction(rm):
     first-order form with zero Jacobians is the same problem."""
     base = solve(_dash(rm, 15 * DEG))
     n = len(base.t)
-    d0 = np.zeros((n, 6))
+    d0 = np.zeros((n, rm.n_bias))
     d0[:, 0] = 0.5
     pb = replace(_dash(rm, 15 * DEG), bias=d0)
     a = solve(pb)
-    b = solve(replace(pb, bias=Bias(d0=d0, x=base.x, u=base.u, dx=np.zeros((n, 6, rm.n_states)),
-                                    du=np.zeros((n, 6, 4)))))
+    b = solve(replace(pb, bias=Bias(d0=d0, x=base.x, u=base.u, dx=np.zeros((n, rm.n_bias, rm.n_states)),
+                                    du=np.zeros((n, rm.n_bias, 4)))))
     assert a.duration < base.duration - 0.05
     assert abs(a.duration - b.duration) < 1e-6
 

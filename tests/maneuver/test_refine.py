@@ -1,0 +1,126 @@
+"""The refinement of a reduced-model optimum on the averaged model (issue #17).
+
+Small quasi-steady model (3 modes, 8 stations), the reduced model quasi-static on a 0-60 kn grid,
+the minimum-time dash of ``test_ocp.py`` (hover to 20 kn, pitch within 15 deg). The refinement must
+reach its own stopping test; its fixed point is checked independently: at every point of the
+refined optimum the averaged model, its rotor states solved for their equilibrium by CasADi's
+Newton rootfinder (not the refinement's Broyden iteration), has the body accelerations and the
+shaft power of the corrected reduced model. Flown on the averaged model with the regulator, the
+refined optimum is followed more closely than the coarse one.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from helisym.maneuver import averaged_model
+from helisym.maneuver.ocp import ManeuverProblem, limit_violations, solve
+from helisym.maneuver.reduced import averaged_power, reduced_model
+from helisym.maneuver.replay import REFINE_TOLERANCE, refine, replay
+from helisym.model.assembly import build_model
+from helisym.trim.condition import KNOT
+
+SMALL = dict(aero="quasi_steady", n_modes=3, n_elements=2, n_aero_stations=8)
+DEG = math.pi / 180.0
+
+
+@pytest.fixture(scope="module")
+def case():
+    m = build_model(**SMALL)
+    rm = reduced_model(averaged_model(m), grid_kn=(0.0, 20.0, 40.0, 60.0), rotor="quasi_static")
+    path = {"theta": (-15 * DEG, 15 * DEG), "phi": (-10 * DEG, 10 * DEG), "height": (-2.0, 2.0),
+            "psi": (-5 * DEG, 5 * DEG), "y_e": (-2.0, 2.0), "power": (0.0, 2.0e6)}
+    pb = ManeuverProblem(rm, start=0.0, duration=(1.0, 20.0), objective="time", n_intervals=16,
+                         final={"u": 20 * KNOT}, path=path)
+    coarse = solve(pb)
+    return rm, coarse, refine(coarse)
+
+
+def _averaged_at(rm, x, u, z0):
+    """The averaged model's body accelerations (6) and power at the reduced state ``x``, its rotor
+    states at their equilibrium by Newton from ``z0``."""
+    mm = rm.source
+    lay = mm.states
+    body = [lay.index(n) for n in ("u", "v", "w", "p", "q", "r", "phi", "theta", "psi")]
+    rest = [i for i in range(lay.size - 3) if i not in body]
+    p = ca.DM(rm.equilibria[0].p)
+    z = ca.MX.sym("z", len(rest))
+    y = ca.MX(np.concatenate([np.zeros(lay.size - 3), x[9:12]]))
+    for k, i in enumerate(body):
+        y[i] = x[k]
+    for k, i in enumerate(rest):
+        y[i] = z[k]
+    g = ca.Function("g", [z], [mm.f(y, ca.DM(u), p)[rest]])
+    zs = ca.rootfinder("rest", "newton", g, {"abstol": 1e-12})(z0)
+    y_s = ca.substitute(y, z, zs)
+    ydot = np.asarray(ca.evalf(mm.f(y_s, ca.DM(u), p)), float).ravel()
+    power = float(ca.evalf(averaged_power(mm)(y_s, ca.DM(u), p)))
+    return ydot[body[0:6]], power
+
+
+def test_refinement_reaches_its_fixed_point(case):
+    """The stopping test is met within the default 12 passes (on this dash in 9 on the machine
+    of its writing), the limits hold, and the duration moved (the reduced model's error is not
+    nothing here: the coarse optimum's defect is over ten times the tolerance)."""
+    rm, coarse, R = case
+    assert R.converged, R.passes
+    assert len(R.passes) <= 13
+    d = R.passes[-1]["defect"]
+    assert d["velocity"] <= REFINE_TOLERANCE["velocity"] and d["rates"] <= REFINE_TOLERANCE["rates"]
+    assert not limit_violations(R.result)
+    assert abs(R.result.duration - coarse.duration) > 0.01
+    assert R.passes[0]["defect"]["velocity"] > 10 * REFINE_TOLERANCE["velocity"]
+
+
+def _hover_rotor(rm):
+    """The grid's hover rotor states: where the independent Newton solve starts, away from the
+    refinement's own solution."""
+    lay = rm.source.states
+    body = [lay.index(n) for n in ("u", "v", "w", "p", "q", "r", "phi", "theta", "psi")]
+    return rm.equilibria[0].x[[j for j in range(lay.size - 3) if j not in body]]
+
+
+def test_refined_optimum_obeys_the_averaged_model(case):
+    """At every point of the refined optimum the averaged model with its rotor in equilibrium
+    (solved independently) gives body accelerations and a shaft power; their difference from the
+    corrected reduced model's, integrated over the dash, is within 1.5 times the stopping
+    tolerances (5e-3 m/s, 1e-3 rad/s; the margin for the independent solve), and the power's
+    within 1.5 kW at every point."""
+    rm, _, R = case
+    res = R.result
+    z0 = _hover_rotor(rm)
+    err = []
+    for i in range(len(res.t)):
+        x, u = res.x[i], res.u[i]
+        acc, power = _averaged_at(rm, x, u, z0)
+        xdot = rm.evaluate(x, u, res.d[i])
+        err.append(np.concatenate([np.abs(acc - xdot[0:6]), [abs(power - rm.output(x, u, res.d[i])["power"])]]))
+    err = np.asarray(err)
+    drift = np.trapezoid(err, res.t, axis=0)
+    assert drift[0:3].max() < 1.5 * REFINE_TOLERANCE["velocity"], drift
+    assert drift[3:6].max() < 1.5 * REFINE_TOLERANCE["rates"], drift
+    assert err[:, 6].max() < 1.5 * REFINE_TOLERANCE["power"]
+
+
+def test_refined_optimum_is_flown_more_closely(case):
+    """On the averaged model with the regulator, the refined optimum's position deviation is at
+    most half the coarse one's (on this dash 0.74 m coarse, 0.09 m refined)."""
+    _, coarse, R = case
+    a = replay(coarse, "averaged").deviation
+    b = replay(R.result, "averaged").deviation
+    assert a["completed"] and b["completed"]
+    assert b["position"] < 0.5 * a["position"], (a, b)
+
+
+def test_refine_refuses_bad_input(case):
+    rm, coarse, R = case
+    with pytest.raises(ValueError, match="proximal"):
+        refine(coarse, proximal=-1.0)
+    with pytest.raises(ValueError, match="already carries a bias"):
+        refine(R.result)
+    with pytest.raises(ValueError, match="already carries a bias"):
+        refine(replace(coarse, problem=R.result.problem))
