@@ -122,7 +122,7 @@ def section_refinement(snap) -> str:
     for name in done:
         s = snap["cases"][name]
         r = s["refinement"]
-        d0, d1 = r["per_pass"][0]["defect"], r["per_pass"][-1]["defect"]
+        d0, d1 = r["per_pass"][0]["defect"], r["per_pass"][r.get("chosen", -1)]["defect"]
         a, b = s["coarse_full_replay"], s["full_replay"]
         rows.append(f"| {name} | {s['coarse']['duration_s']:.2f} -> {s['duration_s']:.2f} | {r['passes']} "
                     f"({'yes' if r['converged'] else 'no'}) | {d0['velocity']:.2g}, {d0['rates']:.2g} -> "

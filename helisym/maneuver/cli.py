@@ -74,9 +74,10 @@ def run(args) -> int:
         print(f"  active: {', '.join(sorted(c['active'])) or 'none'}")
         if s["refinement"] is not None:
             r = s["refinement"]
-            last = r["per_pass"][-1]["defect"]
+            last = r["per_pass"][r["chosen"]]["defect"]
+            state = "converged" if r["converged"] else f"NOT converged, pass {r['chosen']} kept"
             print(f"  refined on the averaged model: {c['duration_s']:.2f} s -> {s['duration_s']:.2f} s in {r['passes']} "
-                  f"passes ({r['wall_s']:.0f} s), {'converged' if r['converged'] else 'NOT converged'}; the averaged "
+                  f"passes ({r['wall_s']:.0f} s), {state}; the averaged "
                   f"model's residual along it {last['velocity']:.3g} m/s, {last['rates']:.3g} rad/s integrated")
         print(f"  full-model replay ({fr['states']} states, {fr['wall_s']:.1f} s): velocity {fr['velocity']:.2f} m/s, "
               f"rates {fr['rates']:.1f} deg/s, attitude {fr['attitude']:.1f} deg, position {fr['position']:.1f} m, "

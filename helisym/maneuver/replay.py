@@ -226,7 +226,9 @@ class Refinement:
     Attributes
     ----------
     result : ManeuverResult
-        The refined optimum (the reduced model with the last bias).
+        The refined optimum (the reduced model with its bias): the last pass's if the refinement
+        converged, else the pass whose optimum flies the finer model best (the smallest integrated
+        residual over its tolerance; the coarse optimum, pass 0, if no pass improved on it).
     passes : list of dict
         Per pass ``k`` (0 the coarse optimum): ``defect`` -- the finer model's residual along that
         pass's optimum: its largest ``acceleration`` [m/s^2], ``angular`` [rad/s^2] and ``power``
@@ -241,12 +243,15 @@ class Refinement:
     states : numpy.ndarray
         The averaged model's states at the refined optimum's points (the rotor states not kept at
         their quasi-static equilibrium), ``(len(t), n)``.
+    chosen : int
+        The index in :attr:`passes` of :attr:`result`.
     """
 
     result: ManeuverResult
     passes: list
     converged: bool
     states: np.ndarray
+    chosen: int = -1
 
 
 class _QuasiStaticAveraged:
@@ -471,8 +476,8 @@ def refine(res: ManeuverResult, *, iterations: int = 12, proximal: float = 1.0,
     rm = res.problem.model
     fine = _QuasiStaticAveraged(rm, _start_state(res).p, workers=workers)
     cur, passes = res, []
-    Y, inv, bias = None, None, None
-    converged = False
+    Y, inv = None, None
+    converged, best = False, None
     rho, weight, prev, last_defect = proximal, proximal, None, math.inf
     for k in range(iterations + 1):
         t0 = time.perf_counter()
@@ -487,6 +492,9 @@ def refine(res: ManeuverResult, *, iterations: int = 12, proximal: float = 1.0,
                "jacobians": jacobians}
         # converged: the optimum of a pass without the proximal term flies the finer model and moved little
         converged = step is not None and cur.problem.bias.proximal == 0.0 and _converged(defect, step)
+        score = max(defect["velocity"] / REFINE_TOLERANCE["velocity"], defect["rates"] / REFINE_TOLERANCE["rates"])
+        if best is None or score < best[0]:
+            best = (score, k, cur, Y)
         if progress:
             import sys
 
@@ -505,4 +513,7 @@ def refine(res: ManeuverResult, *, iterations: int = 12, proximal: float = 1.0,
         prev, cur = cur, solve(replace(res.problem, bias=bias, initial_guess=cur), **solve_kw)
         row["wall_s"] = time.perf_counter() - t0
         passes.append(row)
-    return Refinement(result=cur, passes=passes, converged=converged, states=Y)
+    if converged:
+        return Refinement(result=cur, passes=passes, converged=True, states=Y, chosen=len(passes) - 1)
+    _, k, cur, Y = best                                 # not converged: the pass that flies the finer model best
+    return Refinement(result=cur, passes=passes, converged=False, states=Y, chosen=k)

@@ -116,6 +116,19 @@ def test_refined_optimum_is_flown_more_closely(case):
     assert b["position"] < 0.5 * a["position"], (a, b)
 
 
+def test_unconverged_refinement_returns_its_best_pass(case):
+    """Stopped after one pass (not converged), the result is the pass with the smaller integrated
+    residual over its tolerance -- here the corrected one, not the coarse optimum."""
+    rm, coarse, _ = case
+    R = refine(coarse, iterations=1)
+    assert not R.converged and len(R.passes) == 2
+    score = [max(p["defect"]["velocity"] / REFINE_TOLERANCE["velocity"], p["defect"]["rates"] / REFINE_TOLERANCE["rates"])
+             for p in R.passes]
+    assert R.chosen == int(np.argmin(score)) == 1
+    assert R.result.duration == R.passes[R.chosen]["duration"]
+    assert R.result.problem.bias is not None
+
+
 def test_refine_refuses_bad_input(case):
     rm, coarse, R = case
     with pytest.raises(ValueError, match="proximal"):
