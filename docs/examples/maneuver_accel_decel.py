@@ -19,7 +19,7 @@ import sys
 
 import helisym
 from helisym.maneuver import averaged_model, reduced_model
-from helisym.maneuver.cases import accel_decel, describe, failed_checks, run_case
+from helisym.maneuver.cases import accel_decel, report, run_case
 
 QUICK = {"aero": "quasi_steady", "n_modes": 3, "n_elements": 2, "n_aero_stations": 8}
 
@@ -37,11 +37,7 @@ def main(argv=None) -> int:
           f"{problem.n_intervals} intervals, {rm.n_states} states")
     print(f"  path {dict(problem.path)}; via {list(problem.via)}")
     res = run_case("accel-decel", rm, problem=problem, out=args.out, overwrite=args.overwrite)
-    print(describe(res.summary))
-    bad = failed_checks(res.summary)
-    for b in bad:
-        print("CHECK FAILED:", b, file=sys.stderr)
-    return 1 if bad else 0
+    return report(res.summary)
 
 
 if __name__ == "__main__":

@@ -18,7 +18,7 @@ import sys
 
 import helisym
 from helisym.maneuver import averaged_model, reduced_model
-from helisym.maneuver.cases import describe, failed_checks, hurdle_hop, run_case
+from helisym.maneuver.cases import hurdle_hop, report, run_case
 
 QUICK = {"aero": "quasi_steady", "n_modes": 3, "n_elements": 2, "n_aero_stations": 8}
 
@@ -36,11 +36,7 @@ def main(argv=None) -> int:
           f"{problem.objective!r}, {problem.n_intervals} intervals")
     print(f"  obstacle {problem.obstacles[0]}; final {dict(problem.final)}")
     res = run_case("hurdle-hop", rm, problem=problem, out=args.out, overwrite=args.overwrite)
-    print(describe(res.summary))
-    bad = failed_checks(res.summary)
-    for b in bad:
-        print("CHECK FAILED:", b, file=sys.stderr)
-    return 1 if bad else 0
+    return report(res.summary)
 
 
 if __name__ == "__main__":

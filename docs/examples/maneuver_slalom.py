@@ -17,7 +17,7 @@ import sys
 
 import helisym
 from helisym.maneuver import averaged_model, reduced_model
-from helisym.maneuver.cases import describe, failed_checks, run_case, slalom
+from helisym.maneuver.cases import report, run_case, slalom
 
 QUICK = {"aero": "quasi_steady", "n_modes": 3, "n_elements": 2, "n_aero_stations": 8}
 TURNS = 4
@@ -35,11 +35,7 @@ def main(argv=None) -> int:
     print(f"slalom: {len(problem.path)} path limits, objective {problem.objective!r}, {problem.duration:.1f} s, "
           f"{problem.n_intervals} intervals")
     res = run_case("slalom", rm, problem=problem, out=args.out, overwrite=args.overwrite)
-    print(describe(res.summary))
-    bad = failed_checks(res.summary)
-    for b in bad:
-        print("CHECK FAILED:", b, file=sys.stderr)
-    return 1 if bad else 0
+    return report(res.summary)
 
 
 if __name__ == "__main__":

@@ -32,6 +32,7 @@ limits in these tasks, a choice of this case, not the standard's).
 from __future__ import annotations
 
 import math
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,7 +44,7 @@ from helisym.maneuver.ocp import ManeuverProblem, ManeuverResult, Obstacle, limi
 from helisym.trim.condition import FOOT, KNOT
 
 __all__ = ["CASES", "POWER_LIMIT_W", "accel_decel", "hurdle_hop", "slalom", "slalom_path", "run_case", "CaseResult",
-           "describe", "failed_checks", "tracking_error", "plot_case"]
+           "describe", "failed_checks", "report", "tracking_error", "plot_case"]
 
 #: Shaft power limit [W]: 2,828 shp (the UH-60A main transmission's dual-engine rating).
 POWER_LIMIT_W = 2828.0 * 745.69987
@@ -200,6 +201,16 @@ def failed_checks(summary: dict, *, transcription_tol: float = 1e-2) -> list[str
     if summary["coarse"]["transcription_error"]["velocity"] > transcription_tol:
         bad.append(f"transcription error {summary['coarse']['transcription_error']}")
     return bad
+
+
+def report(summary: dict) -> int:
+    """Print :func:`describe` of a case's summary and each of its :func:`failed_checks` (on
+    standard error); the exit status of an example or script: 1 if a check failed, else 0."""
+    print(describe(summary))
+    bad = failed_checks(summary)
+    for b in bad:
+        print("CHECK FAILED:", b, file=sys.stderr)
+    return 1 if bad else 0
 
 
 def tracking_error(res: ManeuverResult) -> float:

@@ -280,7 +280,9 @@ class _QuasiStaticAveraged:
                        averaged_power(mm)(y, u, ca.DM(p)))
         self.workers = workers
         self._grid_inv = None
+        self._maps = {}
         self._g = ca.Function("rest_rates", [y, u], [yd[self.rest]])
+        self._jrr = ca.Function("rest_jacobian", [y, u], [ca.jacobian(yd[self.rest], y)[:, self.rest]])
         self._j = ca.Function("fine", [y, u], [a, ca.jacobian(a, y), ca.jacobian(a, u), ca.jacobian(yd, y),
                                                ca.jacobian(yd, u)])
         xr, ur = ca.SX.sym("x", rm.n_states), ca.SX.sym("u", 4)
@@ -292,14 +294,17 @@ class _QuasiStaticAveraged:
         self._scale = rotor_state_scales(rm, self.rest)
 
     def _mapped(self, fn, n):
-        return fn.map(n, "thread", self.workers) if self.workers > 1 else fn.map(n)
+        """``fn`` mapped over ``n`` points (threads), built once per Function and size."""
+        key = (fn.name(), n)
+        if key not in self._maps:
+            self._maps[key] = fn.map(n, "thread", self.workers) if self.workers > 1 else fn.map(n)
+        return self._maps[key]
 
     def _rest_inverse(self, Y, u):
         """The inverse of the rest block of the Jacobian at the points ``Y``, ``u``."""
-        n = len(Y)
-        fy = np.asarray(self._mapped(self._j, n)(Y.T, u.T)[3], float)
-        return np.linalg.inv(np.stack([fy[:, k * self.n_y:(k + 1) * self.n_y][np.ix_(self.rest, self.rest)]
-                                       for k in range(n)]))
+        n, m = len(Y), len(self.rest)
+        J = np.asarray(self._mapped(self._jrr, n)(Y.T, u.T), float)       # (m, n m)
+        return np.linalg.inv(J.reshape(m, n, m).transpose(1, 0, 2))
 
     def grid_inverse(self, x) -> np.ndarray:
         """The inverse of the rest block of the Jacobian at the grid's steady flight nearest in
@@ -376,16 +381,16 @@ class _QuasiStaticAveraged:
         n = len(Y)
         out = [np.asarray(v, float) for v in self._mapped(self._j, n)(Y.T, u.T)]
         a, ay, au, fy, fu = out
-        ny = self.n_y
+        ar, rx, ru = (np.asarray(v, float) for v in self._mapped(self._red, n)(x.T, u.T))
+        ny, nx = self.n_y, x.shape[1]
         d0, dx, du, inv = [], [], [], []
         for k in range(n):
             A = fy[:, k * ny:(k + 1) * ny]
             Cy = ay[:, k * ny:(k + 1) * ny]
             _, _, jx, ju = quasi_static(A, fu[:, 4 * k:4 * k + 4], Cy, au[:, 4 * k:4 * k + 4], self.rest)
-            ar, rx, ru = (np.asarray(v, float) for v in self._red(x[k], u[k]))
-            d0.append(a[:, k] - ar.ravel())
-            dx.append(jx[:, self.cols] - rx)
-            du.append(ju - ru)
+            d0.append(a[:, k] - ar[:, k])
+            dx.append(jx[:, self.cols] - rx[:, k * nx:(k + 1) * nx])
+            du.append(ju - ru[:, 4 * k:4 * k + 4])
             if self.rest:
                 inv.append(np.linalg.inv(A[np.ix_(self.rest, self.rest)]))
         return np.asarray(d0), np.asarray(dx), np.asarray(du), (np.asarray(inv) if self.rest else None)

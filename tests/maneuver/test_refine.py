@@ -40,26 +40,28 @@ def case():
     return rm, coarse, refine(coarse)
 
 
-def _averaged_at(rm, x, u, z0):
-    """The averaged model's body accelerations (6) and power at the reduced state ``x``, its rotor
-    states at their equilibrium by Newton from ``z0``."""
+def _averaged_at(rm):
+    """``(x, u, z0) -> (body accelerations (6), power)`` of the averaged model at the reduced state
+    ``x``, its rotor states at their equilibrium by CasADi's Newton rootfinder from ``z0`` (built
+    once, the state and pitch its parameters)."""
     mm = rm.source
     lay = mm.states
     body = [lay.index(n) for n in ("u", "v", "w", "p", "q", "r", "phi", "theta", "psi")]
     rest = [i for i in range(lay.size - 3) if i not in body]
     p = ca.DM(rm.equilibria[0].p)
-    z = ca.MX.sym("z", len(rest))
-    y = ca.MX(np.concatenate([np.zeros(lay.size - 3), x[9:12]]))
+    z, xs, us = ca.MX.sym("z", len(rest)), ca.MX.sym("x", 12), ca.MX.sym("u", 4)
+    parts = [None] * lay.size
     for k, i in enumerate(body):
-        y[i] = x[k]
+        parts[i] = xs[k]
     for k, i in enumerate(rest):
-        y[i] = z[k]
-    g = ca.Function("g", [z], [mm.f(y, ca.DM(u), p)[rest]])
-    zs = ca.rootfinder("rest", "newton", g, {"abstol": 1e-12})(z0)
+        parts[i] = z[k]
+    parts[lay.size - 3:] = [xs[9], xs[10], xs[11]]
+    y = ca.vertcat(*parts)
+    g = ca.Function("g", [z, ca.vertcat(xs, us)], [mm.f(y, us, p)[rest]])
+    z0 = ca.MX.sym("z0", len(rest))
+    zs = ca.rootfinder("rest", "newton", g, {"abstol": 1e-12})(z0, ca.vertcat(xs, us))
     y_s = ca.substitute(y, z, zs)
-    ydot = np.asarray(ca.evalf(mm.f(y_s, ca.DM(u), p)), float).ravel()
-    power = float(ca.evalf(averaged_power(mm)(y_s, ca.DM(u), p)))
-    return ydot[body[0:6]], power
+    return ca.Function("at", [xs, us, z0], [ca.vertcat(mm.f(y_s, us, p)[body[0:6]], averaged_power(mm)(y_s, us, p))])
 
 
 def test_refinement_reaches_its_fixed_point(case):
@@ -93,10 +95,12 @@ def test_refined_optimum_obeys_the_averaged_model(case):
     rm, _, R = case
     res = R.result
     z0 = _hover_rotor(rm)
+    at = _averaged_at(rm)
     err = []
     for i in range(len(res.t)):
         x, u = res.x[i], res.u[i]
-        acc, power = _averaged_at(rm, x, u, z0)
+        out = np.asarray(at(x, u, z0), float).ravel()
+        acc, power = out[0:6], out[6]
         xdot = rm.evaluate(x, u, res.d[i])
         err.append(np.concatenate([np.abs(acc - xdot[0:6]), [abs(power - rm.output(x, u, res.d[i])["power"])]]))
     err = np.asarray(err)
