@@ -2,7 +2,7 @@
 
 Usage::
 
-    .venv/bin/python docs/gen_maneuver.py --run --refine 12 --note "<why, on what>"   # solve the cases (an hour), snapshot, render
+    .venv/bin/python docs/gen_maneuver.py --run --refine 24 --note "<why, on what>"   # solve the cases (an hour), snapshot, render
     .venv/bin/python docs/gen_maneuver.py                                             # re-render the pages from the snapshot
 
 ``--run`` builds the paper's 218-state model (``build_model()``), its azimuth-averaged model and

@@ -154,7 +154,7 @@ def run_case(name: str, rm, *, problem: ManeuverProblem | None = None, full_mode
         "refinement": None if refinement is None else {
             "passes": len(refinement.passes) - 1, "converged": refinement.converged, "chosen": refinement.chosen,
             "wall_s": round(t_refine, 2),
-            "per_pass": [{k: p[k] for k in ("duration", "objective", "iterations", "defect", "step", "proximal", "wall_s")}
+            "per_pass": [{k: p[k] for k in ("duration", "objective", "iterations", "defect", "step", "remaining", "proximal", "wall_s")}
                          for p in refinement.passes],
             "transcription_error": refined.transcription_error, "active": refined.active},
         "full_replay": {**full.deviation, "states": int(target.states.size), "wall_s": round(t_full, 2)},

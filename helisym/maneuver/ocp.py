@@ -317,9 +317,9 @@ class Bias:
     proximal : float
         The weight of a proximal term added to the objective, ``proximal`` times the mean over
         the points of ``|(x - x_i) / s_x|^2 + |(u - u_i) / s_u|^2`` (the states' and blade pitch's
-        scales): it keeps the solve near the points where the first-order correction holds (a
-        trust region) and vanishes at a fixed point of :func:`~helisym.maneuver.replay.refine`;
-        default 0.
+        scales; the states the rows depend on, not the position and heading): it keeps the solve
+        near the points where the first-order correction holds (a trust region) and vanishes at a
+        fixed point of :func:`~helisym.maneuver.replay.refine`; default 0.
     """
 
     d0: np.ndarray
@@ -363,6 +363,14 @@ def _collocation_derivatives(tau):
 #: rates 0.2 rad/s, attitude 0.2 rad, position 50 m; blade pitch 0.05 rad.
 _STATE_SCALE = np.array([10.0, 10.0, 10.0, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 50.0, 50.0, 50.0])
 _CONTROL_SCALE = 0.05
+
+
+def _proximal_rows(rm: ReducedModel) -> list[int]:
+    """The states of the proximal term (:attr:`Bias.proximal`): all but the position and the
+    heading, on which neither model's rows depend (their correction holds at any position and
+    heading, so a trust region on them would only slow the duration's change)."""
+    free = {REDUCED_STATES.index(n) for n in ("psi", "x_n", "y_e", "z_d")}
+    return [i for i in range(rm.n_states) if i not in free]
 
 
 def _state_scales(rm: ReducedModel) -> np.ndarray:
@@ -540,8 +548,9 @@ class _Transcription:
         ride = self.integral(ca.sum1(self.X[3:6, :] ** 2) / 0.04)
         J = self._objective(effort, ride)
         if isinstance(pb.bias, Bias) and pb.bias.proximal > 0.0:
-            sx = ca.DM(_state_scales(pb.model))
-            dev = ca.sum1(((self.X - ca.DM(pb.bias.x.T)) / ca.repmat(sx, 1, self.n_pts)) ** 2)
+            rows = _proximal_rows(pb.model)
+            sx = ca.DM(_state_scales(pb.model)[rows])
+            dev = ca.sum1(((self.X[rows, :] - ca.DM(pb.bias.x[:, rows].T)) / ca.repmat(sx, 1, self.n_pts)) ** 2)
             dev = dev + ca.sum1(((self.U - ca.DM(pb.bias.u.T)) / _CONTROL_SCALE) ** 2)
             J = J + pb.bias.proximal * ca.sum2(dev) / self.n_pts
         if self.free_T:

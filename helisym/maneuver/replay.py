@@ -214,9 +214,11 @@ class RefinementError(RuntimeError):
 #: the maneuver -- the velocity [m/s] and the body rates [rad/s] it would change and, with the rotor
 #: states kept, their change over their scales -- and its largest shaft-power residual [W] (a limit
 #: is on the power at every point): the optimum flies the finer
-#: model. The last pass's change of the duration [s] and of the states over their scales (0.01:
-#: 0.1 m/s, 0.1 deg, 0.5 m): it has stopped moving towards the finer model's optimum.
-REFINE_TOLERANCE = {"velocity": 5e-3, "rates": 1e-3, "power": 1e3, "rotor": 1e-2, "duration": 5e-3, "state": 1e-2}
+#: model. The last pass's change of the duration (relative to it: 1e-3, the 0.01 s to which the
+#: docs quote a maneuver of 10 s) and of the states over their scales (0.01: 0.1 m/s, 0.1 deg,
+#: 0.5 m), and the distance still to go that the iteration's contraction gives
+#: (:func:`_remaining`), within the same: it has stopped moving towards the finer model's optimum.
+REFINE_TOLERANCE = {"velocity": 5e-3, "rates": 1e-3, "power": 1e3, "rotor": 1e-2, "duration": 1e-3, "state": 1e-2}
 
 
 @dataclass(frozen=True)
@@ -227,19 +229,21 @@ class Refinement:
     ----------
     result : ManeuverResult
         The refined optimum (the reduced model with its bias): the last pass's if the refinement
-        converged, else the pass whose optimum flies the finer model best (the smallest integrated
-        residual over its tolerance; the coarse optimum, pass 0, if no pass improved on it).
+        converged, else the last pass whose optimum flies the finer model (integrated velocity and
+        rate residuals within tolerance) or, if none does, the one with the smallest integrated
+        residual over its tolerance (the coarse optimum, pass 0, if no pass improved on it).
     passes : list of dict
         Per pass ``k`` (0 the coarse optimum): ``defect`` -- the finer model's residual along that
         pass's optimum: its largest ``acceleration`` [m/s^2], ``angular`` [rad/s^2] and ``power``
         [kW], its integrals over the maneuver ``velocity`` [m/s] and ``rates`` [rad/s] and, with
         rotor states kept, ``rotor`` (the integral of their rates over their scales) --, ``step`` (the change from
-        the pass before: ``duration`` [s], ``state`` over the states' scales), ``proximal`` (the
+        the pass before: ``duration`` relative to it, ``state`` over the states' scales), ``remaining`` (the
+        same still to go, estimated from the contraction, :func:`_remaining`), ``proximal`` (the
         weight of the solve that gave it), ``duration`` [s], ``objective``, ``iterations`` (of
         IPOPT), ``newton`` and ``jacobians`` (the equilibria's iterations and exact point
         Jacobians) and ``wall_s`` (the finer model's evaluation and the next pass's solve).
     converged : bool
-        The last pass's defect and step within :data:`REFINE_TOLERANCE`.
+        The last pass's defect, step and remaining distance within :data:`REFINE_TOLERANCE`.
     states : numpy.ndarray
         The averaged model's states at the refined optimum's points (the rotor states not kept at
         their quasi-static equilibrium), ``(len(t), n)``.
@@ -411,10 +415,10 @@ def _defect(d_new, d_applied, res):
 
 
 def _step(prev: ManeuverResult, cur: ManeuverResult) -> dict:
-    """How far a pass moved the optimum: the duration [s] and the largest state change over the
-    states' scales at the same points."""
+    """How far a pass moved the optimum: the duration's change relative to it and the largest
+    state change over the states' scales at the same points."""
     sx = _state_scales(cur.problem.model)
-    return {"duration": float(abs(cur.duration - prev.duration)),
+    return {"duration": float(abs(cur.duration - prev.duration) / cur.duration),
             "state": float(np.max(np.abs(cur.x - prev.x) / sx))}
 
 
@@ -425,12 +429,50 @@ def _feasible(defect) -> bool:
             and defect["power"] <= tol["power"] / 1e3 and defect.get("rotor", 0.0) <= tol["rotor"])
 
 
-def _converged(defect, step) -> bool:
+def _remaining(steps) -> dict | None:
+    """How far the iteration still is from its fixed point, from its own contraction: with
+    ``theta`` the mean ratio of successive steps over the last two passes, ``sqrt(s_k / s_{k-2})``
+    (over two passes, so that an alternating component of the steps does not hide the trend),
+    ``s_k theta / (1 - theta)`` for the duration and the states -- the error estimate of a linearly
+    converging iteration, as in the stopping test of the simplified Newton iteration of implicit
+    Runge-Kutta methods (Hairer and Wanner, Solving Ordinary Differential Equations II, 2nd ed.,
+    Sec. IV.8) --; infinite while the steps do not shrink. None before three steps."""
+    if len(steps) < 3 or steps[-3] is None:
+        return None
+    out = {}
+    for key in ("duration", "state"):
+        now, before = steps[-1][key], steps[-3][key]
+        theta = math.sqrt(now / before) if before > 0.0 else (0.0 if now == 0.0 else math.inf)
+        out[key] = now * theta / (1.0 - theta) if theta < 1.0 else math.inf
+    return out
+
+
+def _converged(defect, step, remaining) -> bool:
+    """The stopping test (:data:`REFINE_TOLERANCE`): the optimum flies the finer model, and the
+    last step and the distance left to the fixed point estimated from the contraction are within
+    tolerance."""
     tol = REFINE_TOLERANCE
-    return _feasible(defect) and step["duration"] <= tol["duration"] and step["state"] <= tol["state"]
+    if step is None or remaining is None or not _feasible(defect):
+        return False
+    return all(step[k] <= tol[k] and remaining[k] <= tol[k] for k in ("duration", "state"))
 
 
-def refine(res: ManeuverResult, *, iterations: int = 12, proximal: float = 1.0,
+def _trust_region(rho, defect, last_defect, step, prev_step) -> float:
+    """The next proximal weight: halved after a pass whose optimum flies the finer model (velocity
+    and rates within tolerance) and moved less than the pass before; doubled after a pass that
+    does not fly it and whose velocity residual grew; else kept."""
+    if rho <= 0.0 or last_defect is None or step is None or prev_step is None:
+        return rho
+    tol = REFINE_TOLERANCE
+    flies = defect["velocity"] <= tol["velocity"] and defect["rates"] <= tol["rates"]
+    if flies and step["state"] < prev_step["state"]:
+        return rho / 2.0
+    if not flies and defect["velocity"] > last_defect["velocity"]:
+        return rho * 2.0
+    return rho
+
+
+def refine(res: ManeuverResult, *, iterations: int = 24, proximal: float = 1.0,
            workers: int = 2, progress: bool = False, **solve_kw) -> Refinement:
     """Carry an optimum of the reduced model to the averaged model it was stitched from.
 
@@ -450,7 +492,10 @@ def refine(res: ManeuverResult, *, iterations: int = 12, proximal: float = 1.0,
     conditions are those of the problem posed on the averaged model with the rotor quasi-static:
     the refined optimum is that problem's, not an approximation of it. The stopping test is the
     defect -- the finer model's residual along the optimum, the bias it needs less the bias it had
-    -- and the last pass's change of the optimum within :data:`REFINE_TOLERANCE`.
+    -- and the last pass's change of the optimum and the change still to go estimated from the
+    iteration's contraction (:func:`_remaining`) within :data:`REFINE_TOLERANCE`. The iteration
+    converges linearly; on a bang-bang optimum the duration creeps to its fixed point by a nearly
+    constant fraction per pass once the residual is within tolerance.
 
     Parameters
     ----------
@@ -460,9 +505,10 @@ def refine(res: ManeuverResult, *, iterations: int = 12, proximal: float = 1.0,
         Passes at most (solves of the corrected problem).
     proximal : float
         The first weight of the proximal term (:attr:`~helisym.maneuver.ocp.Bias.proximal`) that
-        keeps each pass near the points where its correction was taken (a trust region), divided
-        by 4 after a pass that reduced the defect and multiplied by 4 after one that did not; 0
-        none. It vanishes at the fixed point, which it leaves where it is.
+        keeps each pass near the points where its correction was taken (a trust region); then
+        halved after a pass that flies the finer model and moved less than the one before, doubled
+        after one that does not fly it and whose residual grew (:func:`_trust_region`); 0 none.
+        It vanishes at the fixed point, which it leaves where it is, and is kept to the end.
     workers : int
         Threads for the finer model's evaluation at the points.
     progress : bool
@@ -483,7 +529,7 @@ def refine(res: ManeuverResult, *, iterations: int = 12, proximal: float = 1.0,
     cur, passes = res, []
     Y, inv = None, None
     converged, best = False, None
-    rho, weight, prev, last_defect = proximal, proximal, None, math.inf
+    rho, weight, prev, last_defect, prev_step, steps = proximal, proximal, None, None, None, []
     for k in range(iterations + 1):
         t0 = time.perf_counter()
         z0 = None if Y is None or len(Y) != len(cur.t) else Y[:, fine.rest]
@@ -495,10 +541,12 @@ def refine(res: ManeuverResult, *, iterations: int = 12, proximal: float = 1.0,
         row = {"defect": defect, "step": step, "duration": cur.duration, "objective": cur.objective,
                "iterations": cur.iterations, "proximal": weight if k else None, "newton": newton,
                "jacobians": jacobians}
-        # converged: the optimum of a pass without the proximal term flies the finer model and moved little
-        converged = step is not None and cur.problem.bias.proximal == 0.0 and _converged(defect, step)
+        # converged: the optimum flies the finer model and its own contraction puts it near the fixed point
+        steps.append(step)
+        row["remaining"] = _remaining(steps)
+        converged = _converged(defect, step, row["remaining"])
         score = max(defect["velocity"] / REFINE_TOLERANCE["velocity"], defect["rates"] / REFINE_TOLERANCE["rates"])
-        if best is None or score < best[0]:
+        if best is None or score < best[0] or (score <= 1.0 and k):   # the last pass that flies it, else the closest
             best = (score, k, cur, Y)
         if progress:
             import sys
@@ -508,12 +556,8 @@ def refine(res: ManeuverResult, *, iterations: int = 12, proximal: float = 1.0,
             row["wall_s"] = time.perf_counter() - t0
             passes.append(row)
             break
-        if k and rho > 0.0:                            # the trust region: wider after a pass that helped
-            rho = rho / 2.0 if defect["velocity"] < last_defect else rho * 4.0
-        last_defect = defect["velocity"]
-        # once the optimum flies the finer model, a pass without the proximal term: its fixed point
-        # is the finer model's optimum, not the trust region's
-        weight = 0.0 if _feasible(defect) else rho
+        rho = _trust_region(rho, defect, last_defect, step, prev_step)
+        last_defect, prev_step, weight = defect, step, rho
         bias = Bias(d0=d0, x=cur.x.copy(), u=cur.u.copy(), dx=dx, du=du, proximal=weight)
         prev, cur = cur, solve(replace(res.problem, bias=bias, initial_guess=cur), **solve_kw)
         row["wall_s"] = time.perf_counter() - t0

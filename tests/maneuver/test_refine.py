@@ -20,7 +20,7 @@ import pytest
 from helisym.maneuver import averaged_model
 from helisym.maneuver.ocp import ManeuverProblem, limit_violations, solve
 from helisym.maneuver.reduced import averaged_power, reduced_model
-from helisym.maneuver.replay import REFINE_TOLERANCE, refine, replay
+from helisym.maneuver.replay import REFINE_TOLERANCE, _remaining, _trust_region, refine, replay
 from helisym.model.assembly import build_model
 from helisym.trim.condition import KNOT
 
@@ -65,12 +65,12 @@ def _averaged_at(rm):
 
 
 def test_refinement_reaches_its_fixed_point(case):
-    """The stopping test is met within the default 12 passes (on this dash in 9 on the machine
+    """The stopping test is met within the default 24 passes (on this dash in 15 on the machine
     of its writing), the limits hold, and the duration moved (the reduced model's error is not
     nothing here: the coarse optimum's defect is over ten times the tolerance)."""
     rm, coarse, R = case
     assert R.converged, R.passes
-    assert len(R.passes) <= 13
+    assert len(R.passes) <= 25
     d = R.passes[-1]["defect"]
     assert d["velocity"] <= REFINE_TOLERANCE["velocity"] and d["rates"] <= REFINE_TOLERANCE["rates"]
     assert not limit_violations(R.result)
@@ -121,8 +121,9 @@ def test_refined_optimum_is_flown_more_closely(case):
 
 
 def test_unconverged_refinement_returns_its_best_pass(case):
-    """Stopped after one pass (not converged), the result is the pass with the smaller integrated
-    residual over its tolerance -- here the corrected one, not the coarse optimum."""
+    """Stopped after one pass (not converged, neither pass flying the averaged model), the result
+    is the pass with the smaller integrated residual over its tolerance -- here the corrected one,
+    not the coarse optimum."""
     rm, coarse, _ = case
     R = refine(coarse, iterations=1)
     assert not R.converged and len(R.passes) == 2
@@ -141,3 +142,36 @@ def test_refine_refuses_bad_input(case):
         refine(R.result)
     with pytest.raises(ValueError, match="already carries a bias"):
         refine(replace(coarse, problem=R.result.problem))
+
+
+def test_remaining_distance_of_a_linear_contraction():
+    """Steps shrinking by a constant factor theta: the distance still to go is the geometric tail
+    ``s theta / (1 - theta)``, exactly; an alternating component over two passes does not hide the
+    trend; steps that do not shrink leave it infinite; fewer than three steps give none."""
+    th = 0.6
+    steps = [None] + [{"duration": 0.1 * th ** k, "state": 0.5 * th ** k} for k in range(4)]
+    rem = _remaining(steps)
+    assert rem["duration"] == pytest.approx(0.1 * th ** 3 * th / (1 - th), rel=1e-12)
+    assert rem["state"] == pytest.approx(sum(0.5 * th ** k for k in range(4, 200)), rel=1e-9)
+    zigzag = [None] + [{"duration": 0.1 * th ** k * (1.5 if k % 2 else 1.0), "state": 0.0} for k in range(4)]
+    assert _remaining(zigzag)["duration"] == pytest.approx(0.15 * th ** 3 * th / (1 - th), rel=1e-12)
+    assert _remaining(zigzag)["state"] == 0.0
+    grow = [None, {"duration": 1e-3, "state": 1e-3}, {"duration": 1e-3, "state": 2e-3}, {"duration": 2e-3, "state": 1e-3}]
+    assert _remaining(grow) == {"duration": math.inf, "state": math.inf}
+    assert _remaining([None, {"duration": 1.0, "state": 1.0}]) is None
+
+
+def test_trust_region_rule():
+    """The proximal weight halves after a pass that flies the finer model and moved less than
+    the one before, doubles after one that does not fly it and whose residual grew, else stays."""
+    tol = REFINE_TOLERANCE
+    good = {"velocity": 0.5 * tol["velocity"], "rates": 0.5 * tol["rates"]}
+    bad = {"velocity": 10 * tol["velocity"], "rates": 10 * tol["rates"]}
+    worse = {"velocity": 20 * tol["velocity"], "rates": 10 * tol["rates"]}
+    small, large = {"state": 0.01, "duration": 0.0}, {"state": 0.02, "duration": 0.0}
+    assert _trust_region(1.0, good, bad, small, large) == 0.5
+    assert _trust_region(1.0, good, bad, large, small) == 1.0
+    assert _trust_region(1.0, worse, bad, small, large) == 2.0
+    assert _trust_region(1.0, bad, worse, small, large) == 1.0
+    assert _trust_region(1.0, good, None, small, None) == 1.0
+    assert _trust_region(0.0, good, bad, small, large) == 0.0
