@@ -405,12 +405,21 @@ class ModalProjection:
 
 def block_diagonal(blocks, k: int, n: int, cols: int | None = None):
     """Block-diagonal matrix from ``blocks = [B_0, B_1, ...]`` (horizontally stacked, each ``k x
-    cols``, ``cols = k`` by default) as a sparse matrix of the same type (SX or MX): the nonzeros of
-    a block-diagonal pattern in column-major order are exactly ``vec(blocks)``."""
+    cols``, ``cols = k`` by default) as a sparse matrix of the same type (SX or MX).
+
+    The blocks keep their structural zeros: if every block has the same sparsity (a mapped
+    kernel's output), the result has that pattern on its diagonal -- in column-major order its
+    nonzeros are those of ``blocks``, reinterpreted (``sparsity_cast``), not copied -- and a
+    product with it costs only the blocks' nonzeros (the point inertia ``D_ll`` has 12 of 36).
+    Otherwise the blocks are taken dense."""
     cols = k if cols is None else cols
-    sp = ca.sparsify(ca.DM(np.kron(np.eye(n), np.ones((k, cols))))).sparsity()
     kind = ca.MX if isinstance(blocks, ca.MX) else ca.SX
-    return kind(sp, ca.vec(blocks))
+    sp_all = blocks.sparsity()
+    first = sp_all.sub(list(range(k)), list(range(cols)), False)[0]
+    if sp_all.is_dense() or sp_all != ca.horzcat(*[first] * n):
+        dense = ca.sparsify(ca.DM(np.kron(np.eye(n), np.ones((k, cols))))).sparsity()
+        return kind(dense, ca.vec(ca.densify(blocks)))
+    return ca.sparsity_cast(blocks, ca.diagcat(*[first] * n))
 
 
 def frame_terms(psi, omega_rot, vel_b, omega_b, acc_b, omega_dot_b, g_b, *, t_bh, r_hub_b, rotation: str = "ccw"):

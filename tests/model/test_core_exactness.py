@@ -5,7 +5,9 @@
   ``rates``, ``accelerations``, ``curvatures``, exactly;
 - the point kernels are specialized to the per-point data that vanish at every point: the
   specialization follows the data (a blade whose mass-centre offset is not zero keeps it), and a
-  specialized kernel equals the general one of the same data.
+  specialized kernel equals the general one of the same data;
+- :func:`block_diagonal` keeps the structural zeros of blocks that share a sparsity (the point
+  inertia's 12 of 36), with the dense construction's values.
 """
 from __future__ import annotations
 
@@ -16,7 +18,7 @@ import numpy as np
 import pytest
 
 from helisym.model.assembly import build_model
-from helisym.model.blade_dynamics import ModalProjection, beam_points, build_point_kernels
+from helisym.model.blade_dynamics import ModalProjection, beam_points, block_diagonal, build_point_kernels
 from helisym.model.rotor import aero_stations
 
 
@@ -95,3 +97,33 @@ def test_mach_characteristics_in_one_call_equal_the_three_tables():
         j1, j3 = (ca.Function("j", [ms], [ca.jacobian(g(ms), ms)]) for g in (one, three))
         for m in (0.35, 0.62, 0.81):
             np.testing.assert_allclose(np.array(j1(m)), np.array(j3(m)), rtol=1e-13, atol=1e-13)
+
+
+@pytest.mark.parametrize("kind", [ca.SX, ca.MX])
+def test_block_diagonal_keeps_the_blocks_zeros(kind):
+    """``block_diagonal`` of blocks that share a sparsity (a mapped kernel's output) has that
+    pattern on its diagonal, nothing more, and the values of the dense construction; blocks of
+    different sparsities, or dense ones, are taken dense. Exact."""
+    k, n, cols = 4, 3, 2
+    block = ca.Sparsity.triplet(k, cols, [0, 2, 3, 1], [0, 0, 1, 1])
+    sp = ca.horzcat(*[block] * n)
+    x = kind.sym("x", sp)
+    bd = block_diagonal(x, k, n, cols)
+    assert bd.sparsity() == ca.diagcat(*[block] * n)
+    vals = ca.DM(sp, np.arange(1.0, sp.nnz() + 1.0))
+    got = np.array(ca.Function("f", [x], [ca.densify(bd)])(vals))
+    full = np.array(ca.densify(vals))
+    want = np.zeros((k * n, cols * n))
+    for i in range(n):
+        want[i * k:(i + 1) * k, i * cols:(i + 1) * cols] = full[:, i * cols:(i + 1) * cols]
+    assert np.array_equal(got, want)
+    mixed = ca.horzcat(block, ca.Sparsity.dense(k, cols), block)
+    y = kind.sym("y", mixed)
+    bm = block_diagonal(y, k, n, cols)
+    assert bm.nnz() == n * k * cols
+    vm = ca.DM(mixed, np.arange(1.0, mixed.nnz() + 1.0))
+    got_m = np.array(ca.Function("g", [y], [ca.densify(bm)])(vm))
+    full_m = np.array(ca.densify(vm))
+    for i in range(n):
+        assert np.array_equal(got_m[i * k:(i + 1) * k, i * cols:(i + 1) * cols], full_m[:, i * cols:(i + 1) * cols])
+    assert np.count_nonzero(got_m) == np.count_nonzero(full_m)
