@@ -367,8 +367,8 @@ _CONTROL_SCALE = 0.05
 
 def _proximal_rows(rm: ReducedModel) -> list[int]:
     """The states of the proximal term (:attr:`Bias.proximal`): all but the position and the
-    heading, on which neither model's rows depend (their correction holds at any position and
-    heading, so a trust region on them would only slow the duration's change)."""
+    heading, on which the stitched rows of neither model depend (their correction holds at any
+    position and heading, so a trust region there would hold the solve back for nothing)."""
     free = {REDUCED_STATES.index(n) for n in ("psi", "x_n", "y_e", "z_d")}
     return [i for i in range(rm.n_states) if i not in free]
 
