@@ -411,12 +411,12 @@ def block_diagonal(blocks, k: int, n: int, cols: int | None = None):
     kernel's output), the result has that pattern on its diagonal -- in column-major order its
     nonzeros are those of ``blocks``, reinterpreted (``sparsity_cast``), not copied -- and a
     product with it costs only the blocks' nonzeros (the point inertia ``D_ll`` has 12 of 36).
-    Otherwise the blocks are taken dense."""
+    Blocks of different sparsities are taken dense."""
     cols = k if cols is None else cols
     kind = ca.MX if isinstance(blocks, ca.MX) else ca.SX
     sp_all = blocks.sparsity()
     first = sp_all.sub(list(range(k)), list(range(cols)), False)[0]
-    if sp_all.is_dense() or sp_all != ca.horzcat(*[first] * n):
+    if sp_all != ca.horzcat(*[first] * n):
         dense = ca.sparsify(ca.DM(np.kron(np.eye(n), np.ones((k, cols))))).sparsity()
         return kind(dense, ca.vec(ca.densify(blocks)))
     return ca.sparsity_cast(blocks, ca.diagcat(*[first] * n))

@@ -529,7 +529,7 @@ def refine(res: ManeuverResult, *, iterations: int = 24, proximal: float = 1.0,
     cur, passes = res, []
     Y, inv = None, None
     converged, best = False, None
-    rho, weight, prev, last_defect, prev_step, steps = proximal, proximal, None, None, None, []
+    rho, prev, steps = proximal, None, []
     for k in range(iterations + 1):
         t0 = time.perf_counter()
         z0 = None if Y is None or len(Y) != len(cur.t) else Y[:, fine.rest]
@@ -539,7 +539,7 @@ def refine(res: ManeuverResult, *, iterations: int = 24, proximal: float = 1.0,
         defect = _defect(d0, applied, cur)
         step = None if prev is None else _step(prev, cur)
         row = {"defect": defect, "step": step, "duration": cur.duration, "objective": cur.objective,
-               "iterations": cur.iterations, "proximal": weight if k else None, "newton": newton,
+               "iterations": cur.iterations, "proximal": cur.problem.bias.proximal if k else None, "newton": newton,
                "jacobians": jacobians}
         # converged: the optimum flies the finer model and its own contraction puts it near the fixed point
         steps.append(step)
@@ -556,13 +556,13 @@ def refine(res: ManeuverResult, *, iterations: int = 24, proximal: float = 1.0,
             row["wall_s"] = time.perf_counter() - t0
             passes.append(row)
             break
-        rho = _trust_region(rho, defect, last_defect, step, prev_step)
-        last_defect, prev_step, weight = defect, step, rho
-        bias = Bias(d0=d0, x=cur.x.copy(), u=cur.u.copy(), dx=dx, du=du, proximal=weight)
+        if k >= 2:                                     # the defect and the step of the pass before
+            rho = _trust_region(rho, defect, passes[-1]["defect"], step, steps[-2])
+        bias = Bias(d0=d0, x=cur.x.copy(), u=cur.u.copy(), dx=dx, du=du, proximal=rho)
         prev, cur = cur, solve(replace(res.problem, bias=bias, initial_guess=cur), **solve_kw)
         row["wall_s"] = time.perf_counter() - t0
         passes.append(row)
     if converged:
         return Refinement(result=cur, passes=passes, converged=True, states=Y, chosen=len(passes) - 1)
-    _, k, cur, Y = best                                 # not converged: the pass that flies the finer model best
+    _, k, cur, Y = best                                 # not converged: the last pass that flies the finer model
     return Refinement(result=cur, passes=passes, converged=False, states=Y, chosen=k)
