@@ -49,14 +49,19 @@ SMALL = dict(aero="quasi_steady", n_modes=3, n_aero_stations=8)
 
 
 def _revision() -> str:
-    """The git revision of the helisym tree that is imported (not of this script's)."""
+    """The git revision of the helisym tree that is imported (not of this script's), with
+    ``+changes`` when its tracked files differ from that revision."""
     import helisym
 
+    where = os.path.dirname(os.path.dirname(os.path.abspath(helisym.__file__)))
     try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                              cwd=os.path.dirname(os.path.abspath(helisym.__file__)), check=True).stdout.strip()
+        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=where,
+                             check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                               text=True, cwd=where, check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
+    return rev + ("+changes" if dirty else "")
 
 
 def answers(small: bool = False, speeds=(0.0, 60.0, 120.0)) -> dict:

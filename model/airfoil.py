@@ -42,7 +42,8 @@ __all__ = [
     "SECTIONS", "SectionProperties", "SECTION_PROPERTIES", "AirfoilTables", "load_tables",
     "seam_mismatch", "coefficients", "build_section_function", "minimum_drag", "zero_lift_angle",
     "lift_curve_slope", "mach_characteristics", "section_weights", "build_spanwise_function", "spanwise_coefficients",
-    "canonical_section", "BT_LIMIT", "X_SEPARATED", "MACH_TABLE_RANGE",
+    "canonical_section", "BT_LIMIT", "X_SEPARATED", "MACH_TABLE_RANGE", "mach_independent_limit",
+    "build_high_angle_function",
 ]
 
 SECTIONS = ("SC1095", "SC1094R8")
@@ -302,11 +303,17 @@ def _wrap(alpha):
 
 def _expressions(section: str, alpha, mach):
     """(C_l, C_d, C_m) of ``section`` as CasADi expressions of scalar ``alpha`` [rad] and ``mach``."""
-    props = SECTION_PROPERTIES[section]
     cl_fn, cd_fn, _ = _interpolants(section)
     point = ca.vertcat(_wrap(alpha), _table_mach(mach))
     cl = cl_fn(point)
     cd = cd_fn(point)
+    return cl, cd, _moment(section, alpha, cl, cd)
+
+
+def _moment(section: str, alpha, cl, cd):
+    """The quarter-chord moment estimate [E] (``docs/airfoil.md`` Eq. (A3)) from the table's
+    ``cl``, ``cd`` at ``alpha`` [rad] (CasADi expressions)."""
+    props = SECTION_PROPERTIES[section]
     c, s = ca.cos(alpha), ca.sin(alpha)
     cn = cl * c + cd * s
     hw = props.half_width
@@ -314,8 +321,7 @@ def _expressions(section: str, alpha, mach):
     s_r = smootherstep(-c, math.cos(props.reverse_stall_angle + hw), math.cos(props.reverse_stall_angle - hw))
     x_sep = X_SEPARATED[0] - X_SEPARATED[1] * c
     x_cp = 0.25 * s_f + 0.75 * s_r + (1.0 - s_f - s_r) * x_sep
-    cm = props.cm0 * (s_f - s_r) - (x_cp - 0.25) * cn
-    return cl, cd, cm
+    return props.cm0 * (s_f - s_r) - (x_cp - 0.25) * cn
 
 
 @lru_cache(maxsize=None)
@@ -343,6 +349,69 @@ def build_section_function(section: str) -> ca.Function:
     cl, cd, cm = _expressions(name, alpha, mach)
     return ca.Function(f"airfoil_{name}", [alpha, mach], [cl, cd, cm],
                        ["alpha", "mach"], ["cl", "cd", "cm"])
+
+
+def mach_independent_limit(section: str) -> float:
+    """The smallest ``|alpha|`` [rad] from which the interpolated tables do not depend on Mach.
+
+    The merged grid copies the Mach-independent UT values along Mach for ``|alpha| >= 34 deg``
+    (:func:`load_tables`). A PCHIP cell ``[alpha_k, alpha_k+1]`` depends on the nodes ``k - 1 .. k + 2``
+    (the node slopes use the neighbouring secants), so the tensor-product interpolant is independent
+    of Mach on the cells whose four nodes all lie on Mach-independent rows: ``|alpha| >= 36 deg``
+    on the GenHel tables. Found from the data (each side, both coefficients), not assumed.
+
+    Parameters
+    ----------
+    section : str
+        Section name.
+
+    Returns
+    -------
+    float
+        The limit [rad], at most pi.
+    """
+    t = load_tables(section)
+    flat = np.all(t.cl == t.cl[:, :1], axis=1) & np.all(t.cd == t.cd[:, :1], axis=1)
+    n = t.alpha.size
+    # positive side: the first node alpha_k >= 0 with every node from k - 1 on flat
+    pos = next((k for k in range(n) if t.alpha[k] >= 0.0 and k >= 1 and flat[k - 1:].all()), n - 1)
+    # negative side, mirrored: the last node alpha_k <= 0 with every node up to k + 1 flat
+    neg = next((k for k in range(n - 1, -1, -1) if t.alpha[k] <= 0.0 and k + 2 <= n and flat[:k + 2].all()), 0)
+    return float(max(t.alpha[pos], -t.alpha[neg]))
+
+
+@lru_cache(maxsize=None)
+def build_high_angle_function(section: str) -> ca.Function:
+    """``(alpha) -> (cl, cd, cm)`` of one section for ``|alpha| >= mach_independent_limit(section)``.
+
+    At those angles (separated and reverse flow) the tables do not depend on Mach
+    (:func:`mach_independent_limit`), so one 1-D interpolant in ``alpha`` -- the same periodic
+    PCHIP along ``alpha`` as :func:`build_section_function` on the Mach-0 column, ``cl`` and ``cd``
+    in one call -- gives the same values at every Mach (to round-off: the Mach basis sums to 1)
+    with 362 coefficients instead of two tables of 7,964. Below the limit it returns the Mach-0
+    values, not the section's: callers use it only where a weight that vanishes below the limit
+    multiplies it (the unsteady model's reverse-flow blend, :func:`helisym.model.rotor.attached_weight`).
+
+    Parameters
+    ----------
+    section : str
+        Section name.
+
+    Returns
+    -------
+    casadi.Function
+        ``airfoil_<section>_high_angle``, scalar input ``alpha`` [rad, any value: periodic],
+        outputs ``cl``, ``cd``, ``cm`` as :func:`build_section_function`.
+    """
+    name = canonical_section(section)
+    if name != section:
+        return build_high_angle_function(name)
+    t = load_tables(name)
+    table = table_pchip_rows(f"high_angle_{name}", t.alpha, np.vstack([t.cl[:, 0], t.cd[:, 0]]), periodic=True)
+    alpha = ca.SX.sym("alpha")
+    c = table(_wrap(alpha))
+    return ca.Function(f"airfoil_{name}_high_angle", [alpha], [c[0], c[1], _moment(name, alpha, c[0], c[1])],
+                       ["alpha"], ["cl", "cd", "cm"])
 
 
 def _evaluate(fn: ca.Function, *args):

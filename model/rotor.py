@@ -84,6 +84,7 @@ Jacobian with respect to all its inputs by a structured chain rule over the kern
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -123,6 +124,21 @@ def attached_weight(alpha):
     the full-circle angle of attack ``alpha`` [rad]: exactly 1 for ``|alpha| < 36.9 deg``, exactly 0
     for ``|alpha| > 60 deg`` (reverse flow included), C2 between (``smootherstep`` of ``cos alpha``)."""
     return smootherstep(ca.cos(alpha), *ATTACHED_BAND)
+
+
+def _unsteady_tables(section: str, alpha, mach):
+    """``(cl, cd, cm)`` of the section's tables at ``alpha`` [rad] where the unsteady model uses
+    them, weighted by ``1 - attached_weight(alpha)``: there (``|alpha| > 36.9 deg``) the tables do
+    not depend on Mach, so :func:`helisym.model.airfoil.build_high_angle_function` (one 1-D call)
+    has the 2-D tables' values at any ``mach`` (unused). Refused (ValueError) if the weight is not
+    exactly 1 wherever the tables still depend on Mach: ``cos`` of
+    :func:`helisym.model.airfoil.mach_independent_limit` must be at least the band's upper end."""
+    limit = _airfoil.mach_independent_limit(section)
+    if math.cos(limit) < ATTACHED_BAND[1]:
+        raise ValueError(f"{section}: the tables depend on Mach up to |alpha| = {math.degrees(limit):.2f} deg, "
+                         f"beyond the attached-flow band's start {math.degrees(math.acos(ATTACHED_BAND[1])):.2f} deg; "
+                         "the 1-D high-angle tables would not have their values there")
+    return _airfoil.build_high_angle_function(section)(alpha)
 
 
 @dataclass(frozen=True)
@@ -350,7 +366,9 @@ def _aero_expressions(big_r: float, sections: tuple, aero: str, dcd: float = 0.0
         cm_q = -slope_n * _ua.A5 / 16.0 * q_rate
     cl = cd = cm = 0
     for k, sec in enumerate(sections):  # the blend of at most two airfoil sections
-        c = _airfoil.build_section_function(sec)(alpha_t, mach_t)
+        # Unsteady: the tables enter only weighted by 1 - s_att, which vanishes below the angle
+        # from which they are Mach independent -- there one 1-D table in alpha has their values.
+        c = _unsteady_tables(sec, alpha_t, mach_t) if unsteady else _airfoil.build_section_function(sec)(alpha_t, mach_t)
         cl, cd, cm = cl + d[4 + k] * c[0], cd + d[4 + k] * c[1], cm + d[4 + k] * c[2]
     cm = cm + cm_q
     c_qs = ca.vertcat(cl, cd, cm)
@@ -429,7 +447,8 @@ def _aero_kernel_switched(big_r: float, sections: tuple, dcd: float = 0.0) -> "_
     """:func:`_aero_kernel` (unsteady, with sensitivities) evaluating the quasi-steady tables only
     where they contribute: the reverse-flow blend weight ``1 - s_att`` is exactly zero in floating
     point for ``|alpha| < 36.9 deg`` (:func:`attached_weight`), where the tables' term is skipped (a
-    ``Function.conditional``) -- the same values, without two of the station's four table look-ups.
+    ``Function.conditional``) -- the same values, without the tables' look-up (one 1-D call per section,
+    :func:`_unsteady_tables`).
 
     Two SX stages: the station without the tables, and the tables under a conditional.
     """

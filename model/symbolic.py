@@ -276,10 +276,10 @@ def table_pchip(name: str, grids: Sequence[Sequence[float]], values, *,
     return ca.Function(name, [point], [raw(point)], ["x"], ["y"], {"never_inline": True})
 
 
-def table_pchip_rows(name: str, grid: Sequence[float], rows) -> ca.Function:
+def table_pchip_rows(name: str, grid: Sequence[float], rows, *, periodic: bool = False) -> ca.Function:
     """Several 1-D tables on one grid as one interpolant with a vector output: row ``k`` of
-    ``rows`` (``(m, len(grid))``) is :func:`table_pchip` ``(name, [grid], rows[k])``, with the same
-    values (the same knots and coefficients, one basis evaluation for all ``m``).
+    ``rows`` (``(m, len(grid))``) is :func:`table_pchip` ``(name, [grid], rows[k], periodic=[periodic])``,
+    with the same values (the same knots and coefficients, one basis evaluation for all ``m``).
 
     Returns
     -------
@@ -290,7 +290,7 @@ def table_pchip_rows(name: str, grid: Sequence[float], rows) -> ca.Function:
     g = np.asarray(grid, dtype=float)
     if rows.shape[1] != g.size:
         raise ValueError(f"{name}: rows have {rows.shape[1]} columns; expected {g.size} (the grid)")
-    cols = [pchip_coefficients(g, r) for r in rows]
+    cols = [pchip_coefficients(g, r, periodic=periodic) for r in rows]
     coeffs = np.stack([c for _, c in cols], axis=0)                   # (m, 2 n): the output index fastest
     raw = ca.Function.bspline(name + "_bspline", [cols[0][0].tolist()], coeffs.ravel(order="F").tolist(), [3],
                               rows.shape[0], {})

@@ -307,3 +307,46 @@ def test_functions_symbolic_cached_and_guarded():
         af.coefficients("SC1095", math.radians(4.0), 0.0)[0], abs=1e-12)
     with pytest.raises(ValueError, match="unknown airfoil section"):
         af.coefficients("NACA0012", 0.0, 0.3)
+
+
+@pytest.mark.parametrize("sec", SECTIONS)
+def test_mach_independent_limit_is_where_the_tables_stop_depending_on_mach(sec):
+    """The limit found from the data is 36 deg on both GenHel sections (UT rows from 34 deg, one
+    more node for the PCHIP slopes), and it is tight: on the cell below it the interpolated tables
+    still move with Mach by more than 1e-4, from it on by no more than round-off (1e-14)."""
+    lim = af.mach_independent_limit(sec)
+    assert lim == pytest.approx(36.0 * DEG, abs=1e-12)
+    fn = af.build_section_function(sec)
+    machs = np.linspace(0.0, 1.0, 21)
+
+    def spread(alpha):
+        v = np.array([[float(c) for c in fn(alpha, m)[:2]] for m in machs])
+        return np.abs(v - v[0]).max()
+
+    for side in (1.0, -1.0):
+        assert spread(side * (lim - 1.0 * DEG)) > 1e-4
+        for a in np.linspace(lim, math.pi, 37):
+            assert spread(side * a) < 1e-14
+
+
+@pytest.mark.parametrize("sec", SECTIONS)
+def test_high_angle_function_has_the_tables_values_beyond_the_limit(sec):
+    """``build_high_angle_function`` (one 1-D periodic call) equals the 2-D section function for
+    ``|alpha| >= mach_independent_limit`` at any Mach, values and alpha-slopes: cl, cd, cm to 1e-14
+    (round-off of the Mach basis summing to 1), slopes to 1e-12, over 2,000 random angles, Mach
+    0-1.2 (beyond the tables' ceiling), angles wrapped by a turn; below the limit it differs."""
+    rng = np.random.default_rng(11)
+    lim = af.mach_independent_limit(sec)
+    n = 2000
+    alpha = rng.choice([-1.0, 1.0], n) * rng.uniform(lim, math.pi, n) + 2 * math.pi * rng.integers(-1, 2, n)
+    mach = rng.uniform(0.0, 1.2, n)
+    a, m = ca.SX.sym("a"), ca.SX.sym("m")
+    two = ca.vertcat(*af.build_section_function(sec)(a, m))
+    one = ca.vertcat(*af.build_high_angle_function(sec)(a))
+    f = ca.Function("f", [a, m], [two, one, ca.jacobian(two, a), ca.jacobian(one, a)]).map(n)
+    v2, v1, d2, d1 = (np.array(o) for o in f(alpha[None], mach[None]))
+    assert np.max(np.abs(v2 - v1)) < 1e-14
+    assert np.max(np.abs(d2 - d1)) < 1e-12 * max(1.0, np.max(np.abs(d2)))
+    below = np.array(ca.vertcat(*af.build_high_angle_function(sec)(20 * DEG))).ravel()
+    assert np.max(np.abs(below - np.array(af.coefficients(sec, 20 * DEG, 0.6)))) > 1e-3
+    assert af.build_high_angle_function("R0" if sec == "SC1095" else "R8") is af.build_high_angle_function(sec)

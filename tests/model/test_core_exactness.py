@@ -217,17 +217,87 @@ def test_modal_mass_equals_the_stacked_product(parts, offset):
 @pytest.mark.parametrize("aero", ["unsteady", "quasi_steady"])
 @pytest.mark.parametrize("sections", [("SC1095",), ("SC1095", "SC1094R8")])
 def test_station_kernels_call_each_table_once(aero, sections):
-    """A station's kernel calls each airfoil interpolant once per section: the 2-D lift and drag
+    """A station's kernel calls each airfoil interpolant once per section: the lift and drag
     tables and the one 3-row Mach table (:func:`helisym.model.airfoil.mach_characteristics`), whose
     zero-lift angle, lift slope and minimum drag the Leishman-Nguyen section, the deficit reference
     and the steady pitch damping share (they had separate 1-D calls; the values are the same, MC3).
-    The unsteady stations' kernel calls the Mach table alone."""
+    Quasi-steady: the two 2-D tables; unsteady: the 1-D high-angle table of both (MC8). The unsteady
+    stations' kernel calls the Mach table alone."""
     from helisym.model import rotor
 
     def calls(k):
         return sum(1 for i in range(k.n_instructions()) if k.instruction_id(i) == ca.OP_CALL)
 
     for sens in (True, False):
-        assert calls(rotor._aero_kernel(8.18, sections, aero, sens, 0.0)) == 3 * len(sections)
+        assert calls(rotor._aero_kernel(8.18, sections, aero, sens, 0.0)) == (2 if aero == "unsteady" else 3) * len(sections)
     if aero == "unsteady":
         assert calls(rotor._unsteady_kernel(8.18, sections, True)) == len(sections)
+
+
+A_LOCAL = ("xi", "xi_dot", "xi_ddot", "lam", "lam_dot", "x")
+A_SHARED = ("theta", "theta_dot", "v0", "w", "v0_dot", "w_dot", "Omega", "rho", "a_sound")
+
+
+def _station_inputs(kern: ca.Function, n: int, n_sections: int, rng) -> list:
+    """Random station inputs (one column per station) whose angles of attack span the circle: a
+    hub velocity of 60 m/s in any direction against the rotation's 27 rad/s at 1-8 m."""
+    size = {kern.name_in(i): kern.size1_in(i) for i in range(kern.n_in())}
+    val = {k: 0.02 * rng.normal(size=(s, n)) for k, s in size.items()}
+    val["v0"] = 60.0 * rng.normal(size=(3, n))
+    val["w"] = np.vstack([0.05 * rng.normal(size=(2, n)), 27.0 + 0.1 * rng.normal(size=(1, n))])
+    val["Omega"] = np.full((1, n), 27.0)
+    val["theta"] = rng.uniform(0.0, 0.4, (1, n))
+    val["lam"] = rng.uniform(-2.0, 12.0, (1, n))
+    val["rho"], val["a_sound"] = np.full((1, n), 1.1), np.full((1, n), 335.0)
+    w = rng.uniform(0.0, 1.0, (1, n))
+    val["d"] = np.vstack([rng.uniform(1.0, 8.0, (1, n)), rng.uniform(-0.3, 0.1, (1, n)), np.full((1, n), 0.53),
+                          np.ones((1, n))] + ([np.ones((1, n))] if n_sections == 1 else [w, 1.0 - w]))
+    return [val[kern.name_in(i)] for i in range(kern.n_in())]
+
+
+@pytest.mark.parametrize("sections", [("SC1095",), ("SC1095", "SC1094R8")])
+def test_unsteady_stations_use_the_1d_high_angle_tables_with_the_same_values(sections, monkeypatch):
+    """The unsteady station kernels call the 1-D high-angle tables (issue #13) where they used the
+    2-D tables, with the same values: kernels built with the 2-D tables (``rotor._unsteady_tables``
+    replaced) agree with today's -- the loads, angles, coefficients and rate sensitivities of the
+    direct, switched and Jacobian kernels -- to 1e-12 of each output's largest entry over 600
+    random stations in attached flow (5 % or more), separated flow (37-60 deg, where the weight
+    blends; 5 % or more) and reverse flow (beyond 60 deg; a fifth or more); a limit inside the
+    attached-flow band is refused."""
+    from helisym.model import airfoil as af
+    from helisym.model import rotor
+
+    cached = (rotor._aero_kernel, rotor._aero_kernel_switched, rotor._aero_kernel_jacobian)
+
+    def build():
+        for c in cached:
+            c.cache_clear()
+        kerns = {"direct": rotor._aero_kernel(8.18, sections, "unsteady", True, 0.0),
+                 "quick": rotor._aero_kernel(8.18, sections, "unsteady", False, 0.0),
+                 "jac": rotor._aero_kernel_jacobian(8.18, sections, "unsteady", A_LOCAL, A_SHARED, 0.0)}
+        return kerns, rotor._aero_kernel_switched(8.18, sections, 0.0)
+
+    rng = np.random.default_rng(2027)
+    n = 600
+    now, switched_now = build()
+    with monkeypatch.context() as mp:
+        mp.setattr(rotor, "_unsteady_tables", lambda sec, a, m: af.build_section_function(sec)(a, m))
+        before, switched_before = build()
+    for c in cached:
+        c.cache_clear()
+    args = _station_inputs(now["direct"], n, len(sections), rng)
+    alpha = np.abs(np.degrees(np.array(now["direct"].map(n)(*args)[1]).ravel()))
+    assert np.mean(alpha < 36) > 0.05 and np.mean((alpha > 37) & (alpha < 60)) > 0.05 and np.mean(alpha > 60) > 0.2
+    for key in now:
+        a = [np.array(v) for v in now[key].map(n)(*args)]
+        b = [np.array(v) for v in before[key].map(n)(*args)]
+        for i, (x, y) in enumerate(zip(a, b)):
+            assert np.max(np.abs(x - y)) <= 1e-12 * max(1.0, np.max(np.abs(y))), (key, now[key].name_out(i))
+    kw = dict(zip(now["direct"].name_in(), args))
+    sa, sb = switched_now.map(n)(**kw), switched_before.map(n)(**kw)
+    for k in sa:
+        x, y = np.array(ca.evalf(sa[k])), np.array(ca.evalf(sb[k]))
+        assert np.max(np.abs(x - y)) <= 1e-12 * max(1.0, np.max(np.abs(y))), k
+    monkeypatch.setattr(af, "mach_independent_limit", lambda sec: 40.0 * np.pi / 180.0)
+    with pytest.raises(ValueError, match="depend on Mach up to"):
+        rotor._unsteady_tables(sections[0], ca.SX.sym("a"), ca.SX.sym("m"))
