@@ -17,7 +17,12 @@ Cases (figures recorded in ``docs/performance.md``):
 - ``airfoil_map``: the blended SC1095/SC1094R8 coefficient Function mapped over 32 stations x
   4 blades against a Python loop calling the same Function once per station and blade;
 - ``peters_he_jacobian``: the exact Jacobian of the 6-state Peters-He derivative with respect to
-  all its inputs against central finite differences (one mapped call).
+  all its inputs against central finite differences (one mapped call);
+- ``refine_derivatives``: what the maneuver refinement evaluates at each point of an optimum --
+  the averaged model's body accelerations, kept rotor rates and power with their derivatives and
+  the rates' Jacobian (``helisym.maneuver.replay._QuasiStaticAveraged``, one Jacobian of the rates
+  and one gradient of the power) -- on the small quasi-steady model, against each row set
+  differentiated on its own (the form before issue 13's change).
 
 BLAS threads: the dense problems here are small (at most 99 x 99), and on a 2-core machine shared
 with other work OpenBLAS' default threading made the 99-DOF ``eigh`` up to 100 times slower
@@ -294,10 +299,53 @@ class PetersHeJacobian:
         ]
 
 
+class RefineDerivatives:
+    """The refinement's per-point derivatives of the averaged model (see the module docstring)."""
+
+    def __init__(self) -> None:
+        import importlib
+
+        from helisym.maneuver import averaged_model
+        from helisym.maneuver.reduced import _exact_terms, averaged_power, reduced_model
+
+        replay = importlib.import_module("helisym.maneuver.replay")
+        m = helisym.build_model(aero="quasi_steady", n_modes=3, n_elements=2, n_aero_stations=8)
+        rm = reduced_model(averaged_model(m), grid_kn=(0.0, 20.0, 40.0, 60.0), rotor="quasi_static")
+        p = rm.equilibria[0].p
+        self.fine = replay._QuasiStaticAveraged(rm, p, workers=1)
+        mm = rm.source
+        lay = mm.states
+        y, u = ca.MX.sym("y", lay.size), ca.MX.sym("u", 4)
+        yd = mm.f(y, u, ca.DM(p))
+        body = [lay.index(n) for n in replay._BODY_NAMES]
+        yb = y[body]
+        a = ca.vertcat(yd[body[0:6]] - _exact_terms(yb[0:3], yb[3:6], yb[6:9], rm.inertia), yd[self.fine.kept],
+                       averaged_power(mm)(y, u, ca.DM(p)))
+        self.direct = ca.Function("direct", [y, u], [a, ca.jacobian(a, y), ca.jacobian(a, u), ca.jacobian(yd, y),
+                                                     ca.jacobian(yd, u)])
+        eq = rm.equilibria[1]
+        self.x, self.u = eq.x, eq.u
+        self.what = (f"maneuver refinement's derivatives at one point ({mm.n_states}-state averaged model, "
+                     f"{mm.n_azimuth} azimuths): one Jacobian of the rates, one gradient of the power")
+        self.baseline_what = "each row set differentiated on its own"
+
+    def run(self):
+        return self.fine._j(self.x, self.u)
+
+    def baseline(self):
+        return self.direct(self.x, self.u)
+
+    def notes(self) -> list[str]:
+        diff = max(float(np.max(np.abs(np.asarray(a) - np.asarray(b)))) / max(1.0, float(np.max(np.abs(np.asarray(b)))))
+                   for a, b in zip(self.run(), self.baseline()))
+        return [f"largest difference of the outputs, relative to each one's largest entry: {diff:.1e}"]
+
+
 CASES = {
     "modal_4": ModalAnalysis4,
     "modal_16": ModalAnalysis16,
     "ln_jacobian": LeishmanNguyenJacobian,
     "airfoil_map": AirfoilMap,
     "peters_he_jacobian": PetersHeJacobian,
+    "refine_derivatives": RefineDerivatives,
 }

@@ -286,17 +286,25 @@ class _QuasiStaticAveraged:
         self.cols = [left.index(i) for i in self.body + self.pos + self.kept]   # the reduced model's order
         self.n_y = lay.size
         y, u = ca.MX.sym("y", lay.size), ca.MX.sym("u", 4)
+        w = ca.vertcat(y, u)
         yd = mm.f(y, u, ca.DM(p))
+        power = averaged_power(mm)(y, u, ca.DM(p))
         Yb = y[self.body]
-        a = ca.vertcat(yd[self.body[0:6]] - _exact_terms(Yb[0:3], Yb[3:6], Yb[6:9], rm.inertia), yd[self.kept],
-                       averaged_power(mm)(y, u, ca.DM(p)))
+        exact = _exact_terms(Yb[0:3], Yb[3:6], Yb[6:9], rm.inertia)
+        a = ca.vertcat(yd[self.body[0:6]] - exact, yd[self.kept], power)
+        # One Jacobian of the rates and one gradient of the power, each with respect to the state
+        # and the pitch together: every derivative of the averaged model costs a structured
+        # Jacobian of the full model at each azimuth (or a reverse sweep of the power through its
+        # outputs), so the rows of ``a`` are taken from them instead of being differentiated again.
+        j_f, j_p = ca.jacobian(yd, w), ca.jacobian(power, w)
+        j_a = ca.vertcat(j_f[self.body[0:6], :] - ca.jacobian(exact, w), j_f[self.kept, :], j_p)
+        n_y = lay.size
         self.workers = workers
         self._grid_inv = None
         self._maps = {}
         self._g = ca.Function("rest_rates", [y, u], [yd[self.rest]])
         self._jrr = ca.Function("rest_jacobian", [y, u], [ca.jacobian(yd[self.rest], y)[:, self.rest]])
-        self._j = ca.Function("fine", [y, u], [a, ca.jacobian(a, y), ca.jacobian(a, u), ca.jacobian(yd, y),
-                                               ca.jacobian(yd, u)])
+        self._j = ca.Function("fine", [y, u], [a, j_a[:, :n_y], j_a[:, n_y:], j_f[:, :n_y], j_f[:, n_y:]])
         xr, ur = ca.SX.sym("x", rm.n_states), ca.SX.sym("u", 4)
         ar = rm.accel(xr, ur)
         self._red = ca.Function("reduced", [xr, ur], [ar, ca.jacobian(ar, xr), ca.jacobian(ar, ur)])

@@ -288,3 +288,38 @@ def test_prediction_of_the_correction():
     assert half["prediction"] == pytest.approx(0.5, rel=1e-12)
     assert half["velocity"] == pytest.approx(0.01 * 10.0, rel=1e-12)   # the integral over the 10 s
     assert "prediction" not in _defect(needed, d0, _stub(z, u0, t))
+
+
+def test_fine_model_derivatives_from_one_jacobian():
+    """The refinement's averaged-model derivatives (``_QuasiStaticAveraged``) come from one
+    Jacobian of the rates and one gradient of the power with respect to the state and pitch
+    together; they equal the rows of ``a`` (body accelerations less the exact terms, kept rotor
+    rates, power) differentiated on their own, at a grid flight and at a perturbed point, to 1e-12
+    of each output's largest entry."""
+    import importlib
+
+    from helisym.maneuver.replay import _BODY_NAMES
+    from helisym.maneuver.reduced import _exact_terms
+
+    R = importlib.import_module("helisym.maneuver.replay")
+    m = build_model(**SMALL)
+    rm = reduced_model(averaged_model(m), grid_kn=(0.0, 20.0, 40.0, 60.0), rotor="quasi_static")
+    p = rm.equilibria[0].p
+    fine = R._QuasiStaticAveraged(rm, p, workers=1)
+    mm = rm.source
+    lay = mm.states
+    y, u = ca.MX.sym("y", lay.size), ca.MX.sym("u", 4)
+    yd = mm.f(y, u, ca.DM(p))
+    body = [lay.index(n) for n in _BODY_NAMES]
+    yb = y[body]
+    a = ca.vertcat(yd[body[0:6]] - _exact_terms(yb[0:3], yb[3:6], yb[6:9], rm.inertia), yd[fine.kept],
+                   averaged_power(mm)(y, u, ca.DM(p)))
+    direct = ca.Function("direct", [y, u], [a, ca.jacobian(a, y), ca.jacobian(a, u), ca.jacobian(yd, y),
+                                            ca.jacobian(yd, u)])
+    rng = np.random.default_rng(3)
+    eq = rm.equilibria[1]
+    for x, uu in ((eq.x, eq.u), (eq.x + 0.01 * rng.normal(size=eq.x.size), eq.u + 0.01 * rng.normal(size=4))):
+        for k, (got, want) in enumerate(zip(fine._j(x, uu), direct(x, uu))):
+            got, want = np.asarray(got, float), np.asarray(want, float)
+            assert got.shape == want.shape
+            assert np.max(np.abs(got - want)) <= 1e-12 * max(1.0, np.max(np.abs(want))), fine._j.name_out(k)
