@@ -16,17 +16,20 @@ same groups, the cheapest arrangement of the same work), it reports
   (blade structure at the Gauss points, airfoil stations, unsteady stations, inflow, airframe,
   glue), against the reference's;
 - **f and df/dy in the VM**: medians and ranges of ``--rounds`` rounds, the two models timed
-  alternately in each round (same machine state), and the same-run ratio; df/dy is the model's
-  structured Jacobian (``f.jacobian()`` with its nominal output) and its cost in evaluations of f;
-  the Jacobian's nonzeros and density;
+  alternately in each round (same machine state), and the same-run ratio; df/dy is
+  ``ca.jacobian`` of f (through the model's structured Jacobian, plus the seeds and the scatter of
+  CasADi's AD; the form whose C is generated below) and its cost in evaluations of f; the
+  Jacobian's nonzeros and density; and ``f.jacobian()`` at the nominal output, the structured
+  Jacobian as ``evaluate_jacobian``, the trims and the linearization call it (df/dy, df/du, df/dt);
 - with ``--compile``: the C of f and of df/dy (bytes, and how much of it is numeric constants),
   ``gcc -O1`` compile time, and the compiled f and df/dy, both models, with the ratio;
 - with ``--simulate``: the real-time factor of 10 s of free flight after a lateral stick step from
   the hover trim (VM; compiled as well with ``--compile``);
-- with ``--profile``: where f's VM time goes, by called Function (each timed alone at random
+- with ``--profile``: where the VM time of f and of ``f.jacobian()`` goes, by called Function (each timed alone at random
   inputs, less the cost of a call from Python, times its calls per f; an MX Function's own
   instructions as "(own)"): the operation count is not the time -- small MX instructions cost
-  more per operation than SX kernels (:func:`time_profile`).
+  more per operation than SX kernels (:func:`time_profile`); with ``--compile`` as well, one blade
+  compiled as built and expanded to one SX Function, timed alternately.
 
 Before and after a change of the model in one run: ``--save DIR`` writes this tree's f and df/dy
 (CasADi serialization) and its operation count; ``--baseline DIR`` times them alternately with the
@@ -259,13 +262,15 @@ def blade_stages(model, rounds: int = 5) -> dict:
     return {k: t[k][0] for k in stages}
 
 
-def report_profile(model) -> None:
-    rows = time_profile(model.reference_functions["f_p"], depth=4)
-    total = rows[0][4]
-    print(f"time profile of f in the VM (random inputs; each Function timed alone less the call overhead; "
-          f"f {fmt(total)}):")
-    for name, cls, calls, t, tot in rows:
-        print(f"   {name:64s} {cls:12s} x{calls:<4d} {fmt(t):>9s}  {fmt(tot):>9s}  {100 * tot / total:5.1f} %")
+def report_profile(model, compile_too: bool = False) -> None:
+    for what, fun, depth in (("f", model.reference_functions["f_p"], 4),
+                             ("the structured Jacobian f.jacobian()", model.f.jacobian(), 6)):
+        rows = time_profile(fun, depth=depth)
+        total = rows[0][4]
+        print(f"time profile of {what} in the VM (random inputs; each Function timed alone less the call overhead; "
+              f"total {fmt(total)}):")
+        for name, cls, calls, t, tot in rows:
+            print(f"   {name:64s} {cls:12s} x{calls:<4d} {fmt(t):>9s}  {fmt(tot):>9s}  {100 * tot / total:5.1f} %")
     st = blade_stages(model)
     c = st["call"]
     parts = {"pre (frame terms, modal expansions)": st["pre"] - c, "the mapped kernels": st["pre + kernels"] - st["pre"],
@@ -283,6 +288,19 @@ def report_profile(model) -> None:
         print(f"   one blade (blade_affine) as built, MX with SX kernels: {fmt(t['MX'][0])}; expanded to one SX "
               f"Function ({sx.n_instructions():,} instructions): {fmt(t['SX'][0])} (SX / MX {t['SX'][0] / t['MX'][0]:.2f}; "
               f"max difference {err:.1e})")
+        if compile_too:
+            # the same two forms compiled (gcc -O1): the compiled path may want another form of the glue
+            with tempfile.TemporaryDirectory(prefix="helisym-blade-c-") as wd:
+                libs = {k: compiled(ca.Function(f"blade_{k}", fn.mx_in() if k == "mx" else fn.sx_in(),
+                                                fn.call(fn.mx_in() if k == "mx" else fn.sx_in())), wd)
+                        for k, fn in (("mx", blade), ("sx", sx))}
+                tc = interleaved({k: (lambda c=c: c["fun"](*args)) for k, c in libs.items()}, 5)
+                err_c = max(float(np.max(np.abs(np.array(a) - np.array(b))))
+                            for a, b in zip(libs["sx"]["fun"](*args), blade(*args)) if a.numel())
+                print(f"   one blade compiled: as built {fmt(tc['mx'][0])} (C {libs['mx']['c_bytes'] / 1e6:.2f} MB, gcc -O1 "
+                      f"{libs['mx']['gcc_s']:.1f} s); expanded {fmt(tc['sx'][0])} (C {libs['sx']['c_bytes'] / 1e6:.2f} MB, gcc -O1 "
+                      f"{libs['sx']['gcc_s']:.1f} s); expanded / as built {tc['sx'][0] / tc['mx'][0]:.2f} (max difference "
+                      f"{err_c:.1e})")
 
 
 def sample_state(model, seed=0):
@@ -402,7 +420,7 @@ def main(argv=None) -> int:
     ap.add_argument("--simulate", action="store_true", help="also the real-time factor of 10 s of flight")
     ap.add_argument("--save", metavar="DIR", help="write this tree's f and df/dy and operation count to DIR, stop")
     ap.add_argument("--baseline", metavar="DIR", help="time the f and df/dy saved with --save against this tree's")
-    ap.add_argument("--profile", action="store_true", help="also the VM time of f split by the Functions it calls")
+    ap.add_argument("--profile", action="store_true", help="also the VM time of f and of its structured Jacobian split by the Functions they call")
     args = ap.parse_args(argv)
     print(f"load average at start: {_load()} (2 cores)")
     model = build_model(aero=args.aero)
@@ -410,7 +428,7 @@ def main(argv=None) -> int:
     print(f"helisym {model.n_states} states ({args.aero}); reference {ref.size1_in(0)} states")
     report_ops(model, ref)
     if args.profile:
-        report_profile(model)
+        report_profile(model, compile_too=args.compile)
     f_h, jac, f_r, jac_r = _jacobians(model, ref)
     y0 = sample_state(model)
     if args.save:
@@ -420,10 +438,17 @@ def main(argv=None) -> int:
     for name, j in (("helisym", jac), ("reference", jac_r)):
         sp = j.sparsity_out(0)
         print(f"df/dy {name}: {sp.nnz():,} nonzeros, density {sp.nnz() / (sp.size1() * sp.size2()):.1%}")
+    # the structured Jacobian as the trims, linearization and evaluate_jacobian call it: f.jacobian()
+    # at the nominal output (df/dy, df/du, df/dt), without the seeds and the scatter of ca.jacobian
+    jf = model.f.jacobian()
+    jf_args = [y0, U0, 0.013, f_h(y0)]
     t = interleaved({"f helisym": lambda: f_h(y0), "f reference": lambda: f_r(y0),
-                     "df/dy helisym": lambda: jac(y0), "df/dy reference": lambda: jac_r(y0)}, args.rounds)
+                     "df/dy helisym": lambda: jac(y0), "df/dy reference": lambda: jac_r(y0),
+                     "f.jacobian()": lambda: jf(*jf_args)}, args.rounds)
     for k, (med, lo, hi) in t.items():
         print(f"   {k:18s} {fmt(med):>9s}  (range {fmt(lo)} - {fmt(hi)})")
+    print(f"   f.jacobian() (all of df/dy, df/du, df/dt) / df/dy through ca.jacobian: "
+          f"{t['f.jacobian()'][0] / t['df/dy helisym'][0]:.2f}")
     print(f"   f: helisym / reference {t['f helisym'][0] / t['f reference'][0]:.2f}; df/dy: "
           f"{t['df/dy helisym'][0] / t['df/dy reference'][0]:.2f}; df/dy in f evaluations: helisym "
           f"{t['df/dy helisym'][0] / t['f helisym'][0]:.1f}, reference {t['df/dy reference'][0] / t['f reference'][0]:.1f}")
