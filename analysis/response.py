@@ -619,7 +619,9 @@ def compile_rhs(model, directory: str | Path | None = None, *, opt: str = "-O1",
                 timeout: float = 1800.0) -> tuple[ca.Function, ca.Function]:
     """Compiled copies of ``model.f`` and of its structured Jacobian ``model.f.jacobian()``.
 
-    Generates C of both Functions (CasADi's code generator, the map structure kept), compiles a
+    Generates C of both Functions (CasADi's code generator, the map structure kept; for a
+    ``HelicopterModel`` its :meth:`~helisym.model.assembly.HelicopterModel.generation_functions`,
+    the same values with the blades as straight-line code), compiles a
     shared library with :func:`helisym.codegen.compile_library` and loads the two as
     ``casadi.external`` Functions, for ``Simulator(model, functions=compile_rhs(model))``. The
     library is cached: a folder named after the SHA-256 of the generated C and the compiler
@@ -646,7 +648,11 @@ def compile_rhs(model, directory: str | Path | None = None, *, opt: str = "-O1",
 
     from helisym.model.compiled import BASENAME, compile_library
 
-    f = _model_f(model)
+    _model_f(model)
+    # a HelicopterModel generates its form for compiled code (the blades expanded to SX, the same
+    # values: HelicopterModel.generation_functions); a model-like object its own f
+    gen = getattr(model, "generation_functions", None)
+    f = gen()["f"] if callable(gen) and getattr(model, "blade_functions", None) is not None else model.f
     jac = f.jacobian()
     root = Path(directory) if directory is not None else Path(tempfile.gettempdir()) / "helisym_rhs"
     root.mkdir(parents=True, exist_ok=True)

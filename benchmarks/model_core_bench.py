@@ -22,7 +22,9 @@ same groups, the cheapest arrangement of the same work), it reports
   Jacobian's nonzeros and density; and ``f.jacobian()`` at the nominal output, the structured
   Jacobian as ``evaluate_jacobian``, the trims and the linearization call it (df/dy, df/du, df/dt);
 - with ``--compile``: the C of f and of df/dy (bytes, and how much of it is numeric constants),
-  ``gcc -O1`` compile time, and the compiled f and df/dy, both models, with the ratio;
+  ``gcc -O1`` compile time, and the compiled f and df/dy, both models, with the ratio; and f in
+  the form helisym generates (``HelicopterModel.generation_functions``: the blades expanded to SX);
+  the simulation's compiled real-time factor uses that form (``compile_rhs``);
 - with ``--simulate``: the real-time factor of 10 s of free flight after a lateral stick step from
   the hover trim (VM; compiled as well with ``--compile``);
 - with ``--profile``: where the VM time of f and of ``f.jacobian()`` goes, by called Function (each timed alone at random
@@ -454,18 +456,25 @@ def main(argv=None) -> int:
           f"{t['df/dy helisym'][0] / t['f helisym'][0]:.1f}, reference {t['df/dy reference'][0] / t['f reference'][0]:.1f}")
     if args.compile:
         with tempfile.TemporaryDirectory(prefix="helisym-core-bench-") as wd:
+            # and f as helisym generates it (codegen, compile_rhs): the blades expanded to SX
+            ys = ca.MX.sym("y", model.n_states)
+            f_g = ca.Function("f_helisym_generated", [ys], [model.generation_functions()["f"](ys, U0, 0.013)])
             libs = {k: compiled(fn, wd) for k, fn in (("f helisym", f_h), ("df/dy helisym", jac),
-                                                       ("f reference", f_r), ("df/dy reference", jac_r))}
+                                                       ("f reference", f_r), ("df/dy reference", jac_r),
+                                                       ("f generated", f_g))}
             for k, c in libs.items():
                 print(f"   C of {k:16s} {c['c_bytes'] / 1e6:6.2f} MB ({c['const_bytes'] / 1e6:.2f} MB constants), "
                       f"generated {c['gen_s']:.1f} s, gcc -O1 {c['gcc_s']:.1f} s")
             tc = interleaved({k: (lambda c=c: c["fun"](y0)) for k, c in libs.items()}, args.rounds)
             for k, (med, lo, hi) in tc.items():
                 err = float(np.max(np.abs(np.array(libs[k]["fun"](y0)) - np.array(
-                    {"f helisym": f_h, "df/dy helisym": jac, "f reference": f_r, "df/dy reference": jac_r}[k](y0)))))
+                    {"f helisym": f_h, "df/dy helisym": jac, "f reference": f_r, "df/dy reference": jac_r,
+                     "f generated": f_h}[k](y0)))))
                 print(f"   compiled {k:18s} {fmt(med):>9s}  (range {fmt(lo)} - {fmt(hi)}; max |C - VM| {err:.1e})")
             print(f"   compiled f: helisym / reference {tc['f helisym'][0] / tc['f reference'][0]:.2f}; df/dy: "
-                  f"{tc['df/dy helisym'][0] / tc['df/dy reference'][0]:.2f}")
+                  f"{tc['df/dy helisym'][0] / tc['df/dy reference'][0]:.2f}; f as generated (blades expanded) / "
+                  f"reference {tc['f generated'][0] / tc['f reference'][0]:.2f}, / f as built "
+                  f"{tc['f generated'][0] / tc['f helisym'][0]:.2f}")
     if args.simulate:
         print(f"10 s of flight, VM: real-time factor {simulate_rtf(model):.2f}")
         if args.compile:

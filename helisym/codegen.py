@@ -57,6 +57,11 @@ class CodegenResult:
 def model_functions(model, which: Sequence[str] = ("f", "jac_f_y", "jac_f_u", "residual", "outputs")):
     """The named CasADi Functions of a model to generate.
 
+    ``f`` and ``residual`` (and the Jacobians through ``f``) are the model's
+    :meth:`~helisym.model.assembly.HelicopterModel.generation_functions`: the same names, inputs and
+    values as ``model.f`` and ``model.residual``, with the blades expanded to SX, which compiles to
+    faster code.
+
     ``jac_f_y`` and ``jac_f_u`` are ``df/dy`` and ``df/du`` through the model's structured
     Jacobian (the ``custom_jacobian`` of ``f``): ``ca.jacobian`` asks it once per chunk of 64
     directions and ``ca.cse`` merges those identical calls into one, so the generated code
@@ -66,15 +71,21 @@ def model_functions(model, which: Sequence[str] = ("f", "jac_f_y", "jac_f_u", "r
     y = ca.MX.sym("y", model.n_states)
     u = ca.MX.sym("u", 4)
     t = ca.MX.sym("t")
+    gen = None
     for name in which:
+        if name in ("f", "jac_f_y", "jac_f_u", "residual") and gen is None:
+            # f and residual in the form for generated code: the blades expanded to SX (straight-line
+            # C), the same values (HelicopterModel.generation_functions)
+            gen = model.generation_functions() if hasattr(model, "generation_functions") else \
+                {"f": model.f, "residual": model.residual}
         if name == "f":
-            out.append(model.f)
+            out.append(gen["f"])
         elif name in ("jac_f_y", "jac_f_u"):
-            fy = model.f(y, u, t)
+            fy = gen["f"](y, u, t)
             var = y if name == "jac_f_y" else u
             out.append(ca.Function(name, [y, u, t], [ca.cse(ca.jacobian(fy, var))], ["y", "u", "t"], ["jac"]))
         elif name == "residual":
-            out.append(model.residual)
+            out.append(gen["residual"])
         elif name == "outputs":
             out.append(model.outputs)
         else:

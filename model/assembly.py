@@ -290,6 +290,46 @@ class HelicopterModel:
         object.__setattr__(self, "info", MappingProxyType(legacy))
         object.__setattr__(self, "reference_functions", MappingProxyType(dict(self.reference_functions)))
 
+    def generation_functions(self) -> Mapping[str, ca.Function]:
+        """``f``, ``f_p`` and ``residual`` in the form for generated code: the same Functions (names,
+        inputs, values; their structured Jacobians) assembled around the blade's affine Function
+        expanded to one SX Function.
+
+        In the CasADi VM the blade as built -- MX glue (frame terms, modal expansions by constant
+        matrices) around mapped SX kernels -- is the faster form; compiled, the glue's small matrix
+        products dominate and the expanded blade is straight-line code, about 0.6 of the compiled
+        ``f``'s time at 1 MB more C (docs/performance.md). :func:`helisym.codegen.model_functions`
+        and :func:`helisym.analysis.response.compile_rhs` generate these. Rebuilt on each call from
+        the model's parts (about a second for the full model; nothing is cached); the rebuilt
+        ``f`` and ``residual`` are checked against the model's at a sample state (1e-9 relative, or
+        ``RuntimeError``).
+
+        Returns
+        -------
+        mapping
+            ``{"f", "f_p", "residual"}``.
+        """
+        bf = self.blade_functions
+        if bf is None or self.mass_split is None or self.inflow_model is None:
+            raise ValueError("generation_functions needs the model's blade Functions, mass split and inflow model "
+                             "(a HelicopterModel from build_model)")
+        ms = self.mass_split
+        asm = _Assembly(ac=self.aircraft, modes=self.modes, stations=self.stations,
+                        bfun=dataclasses.replace(bf, affine=bf.affine.expand()), infl=self.inflow_model,
+                        lay=self.states, mass=(ms.airframe_mass, ms.airframe_cg_b, ms.airframe_inertia),
+                        stabilator=self.config.stabilator, aero=self.config.aero, design=self.config.design_names)
+        f_p, f, residual = asm.functions(self.p0)
+        rng = np.random.default_rng(13)
+        y = 0.01 * rng.normal(size=self.n_states)
+        u, yd = np.radians([12.0, 1.0, -1.0, 10.0]), 0.01 * rng.normal(size=self.n_states)
+        for what, a, b in (("f", f(y, u, 0.1), self.f(y, u, 0.1)),
+                           ("residual", residual(y, yd, u, 0.1, self.p0), self.residual(y, yd, u, 0.1, self.p0))):
+            a, b = np.asarray(a, float), np.asarray(b, float)
+            if not np.max(np.abs(a - b)) <= 1e-9 * max(1.0, np.max(np.abs(b))):
+                raise RuntimeError(f"generation_functions: the rebuilt {what} differs from the model's by "
+                                   f"{np.max(np.abs(a - b)):.1e} (largest entry {np.max(np.abs(b)):.1e})")
+        return MappingProxyType({"f": f, "f_p": f_p, "residual": residual})
+
     @property
     def parameter_layout(self) -> Layout:
         """The layout of ``p`` (:func:`parameter_layout`): ``rho, a_sound`` and the design offsets."""

@@ -136,14 +136,17 @@ def test_compiled_model_cache(generated, tmp_path, monkeypatch):
 
 
 def test_jacobian_functions_use_the_structured_jacobian(generated):
-    """jac_f_y / jac_f_u are the model's structured Jacobian (one call), the same numbers as
-    model.evaluate_jacobian (itself checked against finite differences in tests/model)."""
+    """jac_f_y / jac_f_u are the model's structured Jacobian (one call) of the generation form of f
+    (``generation_functions``: the blades expanded to SX), the numbers of model.evaluate_jacobian
+    (itself checked against finite differences in tests/model) to 1e-12 of the largest entry: the
+    structured Jacobian is evaluated at that f's coupled rates, equal to the model's to round-off."""
     from helisym.codegen import model_functions
 
     model, out, res, y0, u0 = generated
     jy, ju = model_functions(model, ("jac_f_y", "jac_f_u"))
     a, b = model.evaluate_jacobian(y0, u0, 0.01)
-    assert np.array_equal(np.array(jy(y0, u0, 0.01)), a) and np.array_equal(np.array(ju(y0, u0, 0.01)), b)
+    for got, want in ((np.array(jy(y0, u0, 0.01)), a), (np.array(ju(y0, u0, 0.01)), b)):
+        assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want))
 
 
 def test_trim_residual_code_at_the_trimmed_state(tmp_path):
