@@ -300,7 +300,7 @@ class HelicopterModel:
         products dominate and the expanded blade is straight-line code, about 0.6 of the compiled
         ``f``'s time at 1 MB more C (docs/performance.md). :func:`helisym.codegen.model_functions`
         and :func:`helisym.analysis.response.compile_rhs` generate these. Rebuilt on each call from
-        the model's parts (about a second for the full model; nothing is cached); the rebuilt
+        the model's parts (under a second for the full model; nothing is cached); the rebuilt
         ``f`` and ``residual`` are checked against the model's at a sample state (1e-9 relative, or
         ``RuntimeError``).
 
