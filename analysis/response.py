@@ -74,7 +74,7 @@ import numpy as np
 from helisym.analysis.inputs import (PITCH_CHANNELS, STICK_CHANNELS, ChannelTable, InputHistory, combine, convert,
                                      read_channels, zero)
 from helisym.io import atomic_write_text
-from helisym.model.assembly import rotor_speed_of
+from helisym.model.assembly import generated_form, rotor_speed_of
 
 __all__ = ["TimeResponse", "SimulationError", "Simulator", "simulate", "compile_rhs", "plot_response", "read_flight_test",
            "RIGID_BODY_CHANNELS", "OUTPUT_UNITS", "DISPLAY_UNITS", "DEFAULT_RTOL", "DEFAULT_ATOL", "natural_atol"]
@@ -649,10 +649,7 @@ def compile_rhs(model, directory: str | Path | None = None, *, opt: str = "-O1",
     from helisym.model.compiled import BASENAME, compile_library
 
     _model_f(model)
-    # a HelicopterModel generates its form for compiled code (the blades expanded to SX, the same
-    # values: HelicopterModel.generation_functions); a model-like object its own f
-    gen = getattr(model, "generation_functions", None)
-    f = gen()["f"] if callable(gen) and getattr(model, "blade_functions", None) is not None else model.f
+    f = generated_form(model)["f"]              # a HelicopterModel's blades expanded to SX, same values
     jac = f.jacobian()
     root = Path(directory) if directory is not None else Path(tempfile.gettempdir()) / "helisym_rhs"
     root.mkdir(parents=True, exist_ok=True)

@@ -34,6 +34,7 @@ import casadi as ca
 import numpy as np
 
 from helisym.io import OutputDir
+from helisym.model.assembly import generated_form
 # the compiler machinery lives in the model layer (analysis.response compiles the model too);
 # re-exported here, where it always was
 from helisym.model.compiled import (BASENAME, CompiledFunctions, _compile, _compile_command,  # noqa: F401
@@ -71,13 +72,8 @@ def model_functions(model, which: Sequence[str] = ("f", "jac_f_y", "jac_f_u", "r
     y = ca.MX.sym("y", model.n_states)
     u = ca.MX.sym("u", 4)
     t = ca.MX.sym("t")
-    gen = None
+    gen = generated_form(model) if set(which) - {"outputs"} else None
     for name in which:
-        if name in ("f", "jac_f_y", "jac_f_u", "residual") and gen is None:
-            # f and residual in the form for generated code: the blades expanded to SX (straight-line
-            # C), the same values (HelicopterModel.generation_functions)
-            gen = model.generation_functions() if hasattr(model, "generation_functions") else \
-                {"f": model.f, "residual": model.residual}
         if name == "f":
             out.append(gen["f"])
         elif name in ("jac_f_y", "jac_f_u"):

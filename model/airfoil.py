@@ -351,6 +351,7 @@ def build_section_function(section: str) -> ca.Function:
                        ["alpha", "mach"], ["cl", "cd", "cm"])
 
 
+@lru_cache(maxsize=None)
 def mach_independent_limit(section: str) -> float:
     """The smallest ``|alpha|`` [rad] from which the interpolated tables do not depend on Mach.
 

@@ -299,16 +299,19 @@ class HelicopterModel:
         matrices) around mapped SX kernels -- is the faster form; compiled, the glue's small matrix
         products dominate and the expanded blade is straight-line code, about 0.6 of the compiled
         ``f``'s time at 1 MB more C (docs/performance.md). :func:`helisym.codegen.model_functions`
-        and :func:`helisym.analysis.response.compile_rhs` generate these. Rebuilt on each call from
-        the model's parts (under a second for the full model; nothing is cached); the rebuilt
-        ``f`` and ``residual`` are checked against the model's at a sample state (1e-9 relative, or
-        ``RuntimeError``).
+        and :func:`helisym.analysis.response.compile_rhs` generate these (:func:`generated_form`).
+        Built on the first call from the model's parts (under a second for the full model) and kept
+        by the model for later calls; the rebuilt ``f`` and ``residual`` are checked against the
+        model's at a sample state (1e-9 relative, or ``RuntimeError``).
 
         Returns
         -------
         mapping
             ``{"f", "f_p", "residual"}``.
         """
+        kept = self.__dict__.get("_generation")
+        if kept is not None:
+            return kept
         bf = self.blade_functions
         if bf is None or self.mass_split is None or self.inflow_model is None:
             raise ValueError("generation_functions needs the model's blade Functions, mass split and inflow model "
@@ -328,7 +331,9 @@ class HelicopterModel:
             if not np.max(np.abs(a - b)) <= 1e-9 * max(1.0, np.max(np.abs(b))):
                 raise RuntimeError(f"generation_functions: the rebuilt {what} differs from the model's by "
                                    f"{np.max(np.abs(a - b)):.1e} (largest entry {np.max(np.abs(b)):.1e})")
-        return MappingProxyType({"f": f, "f_p": f_p, "residual": residual})
+        out = MappingProxyType({"f": f, "f_p": f_p, "residual": residual})
+        object.__setattr__(self, "_generation", out)          # not a field: dataclasses.replace drops it
+        return out
 
     @property
     def parameter_layout(self) -> Layout:
@@ -403,6 +408,16 @@ class HelicopterModel:
         y, u, t = self._checked(y, u, t)
         res = self.outputs(y=y, u=u, t=t)
         return {k: np.array(v) for k, v in res.items()}
+
+
+def generated_form(model) -> Mapping[str, ca.Function]:
+    """``f`` and ``residual`` of ``model`` as helisym generates code of them: a
+    :class:`HelicopterModel`'s :meth:`~HelicopterModel.generation_functions` (the blades expanded to
+    SX), a model-like object's own ``f`` and ``residual``."""
+    gen = getattr(model, "generation_functions", None)
+    if callable(gen):
+        return gen()
+    return {"f": model.f, "residual": getattr(model, "residual", None)}
 
 
 def _mass_split(aircraft, points, n_blades, r_hub_b):

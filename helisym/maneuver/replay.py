@@ -298,7 +298,7 @@ class _QuasiStaticAveraged:
         # outputs), so the rows of ``a`` are taken from them instead of being differentiated again.
         j_f, j_p = ca.jacobian(yd, w), ca.jacobian(power, w)
         j_a = ca.vertcat(j_f[self.body[0:6], :] - ca.jacobian(exact, w), j_f[self.kept, :], j_p)
-        n_y = lay.size
+        n_y = self.n_y
         self.workers = workers
         self._grid_inv = None
         self._maps = {}

@@ -12,7 +12,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from helisym.model.assembly import build_model
+from helisym.model.assembly import build_model, generated_form
 
 SMALL = dict(n_modes=3, n_elements=2, n_aero_stations=8, n_unsteady_stations=3)
 
@@ -44,6 +44,7 @@ def test_generation_functions_are_the_models_with_expanded_blades(aero):
     m = build_model(aero=aero, **SMALL)
     gen = m.generation_functions()
     assert set(gen) == {"f", "f_p", "residual"}
+    assert m.generation_functions() is gen and generated_form(m) is gen      # built once per model
     for k in gen:
         mine = getattr(m, k)
         assert gen[k].name() == mine.name() and gen[k].name_in() == mine.name_in()
@@ -63,6 +64,14 @@ def test_generation_functions_are_the_models_with_expanded_blades(aero):
 
 
 def test_generation_functions_need_the_models_parts():
+    """A model without its blade Functions is refused (a copy made by ``dataclasses.replace`` does
+    not inherit the original's generated form); a model-like object generates its own f."""
     m = build_model(aero="quasi_steady", **SMALL)
+    m.generation_functions()
     with pytest.raises(ValueError, match="blade Functions"):
         dataclasses.replace(m, blade_functions=None).generation_functions()
+
+    class Like:
+        f, residual = m.f, m.residual
+
+    assert generated_form(Like()) == {"f": m.f, "residual": m.residual}
