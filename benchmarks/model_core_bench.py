@@ -24,7 +24,9 @@ same groups, the cheapest arrangement of the same work), it reports
 - with ``--compile``: the C of f and of df/dy (bytes, and how much of it is numeric constants),
   ``gcc -O1`` compile time, and the compiled f and df/dy, both models, with the ratio; and f in
   the form helisym generates (``HelicopterModel.generation_functions``: the blades expanded to SX);
-  the simulation's compiled real-time factor uses that form (``compile_rhs``);
+  the simulation's compiled real-time factor uses that form (``compile_rhs``); and the gcc time of
+  df/dy and of that f compiled as helisym compiles them (``helisym.model.compiled``: store-dense
+  output guards removed, the file split into units compiled at once) against the whole file;
 - with ``--simulate``: the real-time factor of 10 s of free flight after a lateral stick step from
   the hover trim (VM; compiled as well with ``--compile``);
 - with ``--profile``: where the VM time of f and of ``f.jacobian()`` goes, by called Function (each timed alone at random
@@ -54,6 +56,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
@@ -337,8 +340,13 @@ def _jacobians(model, ref):
     return f_h, jac, f_r, jac_r
 
 
-def compiled(fun: ca.Function, workdir: str) -> dict:
-    """Generate C for ``fun``, compile with gcc -O1, load; sizes and times."""
+def compiled(fun: ca.Function, workdir: str, pipeline: bool = False) -> dict:
+    """Generate C for ``fun``, compile with gcc -O1, load; sizes and times. ``pipeline``: compile
+    as helisym does (:func:`helisym.model.compiled._compile`: output guards removed where dense,
+    the file split into units compiled at once, :func:`helisym.model.compiled.compile_jobs`
+    processes), else the generated file whole, as CasADi writes it."""
+    from helisym.model import compiled as _compiled
+
     cg = ca.CodeGenerator(f"{fun.name()}.c", {"with_header": False})
     cg.add(fun)
     t0 = time.perf_counter()
@@ -346,11 +354,15 @@ def compiled(fun: ca.Function, workdir: str) -> dict:
     gen = time.perf_counter() - t0
     text = open(path).read()
     consts = sum(len(m) for m in re.findall(r"static const casadi_real [^;]*;", text))
-    lib = os.path.join(workdir, f"{fun.name()}.so")
+    lib = os.path.join(workdir, f"{fun.name()}{'_pipeline' if pipeline else ''}.so")
     t0 = time.perf_counter()
-    subprocess.run(["gcc", "-O1", "-shared", "-fPIC", path, "-o", lib, "-lm"], check=True)
+    units = 1
+    if pipeline:
+        units = _compiled._compile("gcc", "-O1", Path(path), Path(lib), 1800.0)
+    else:
+        subprocess.run(["gcc", "-O1", "-shared", "-fPIC", path, "-o", lib, "-lm"], check=True)
     cc = time.perf_counter() - t0
-    return {"c_bytes": len(text), "const_bytes": consts, "gen_s": gen, "gcc_s": cc,
+    return {"c_bytes": len(text), "const_bytes": consts, "gen_s": gen, "gcc_s": cc, "units": units,
             "fun": ca.external(fun.name(), lib)}
 
 
@@ -465,6 +477,19 @@ def main(argv=None) -> int:
             for k, c in libs.items():
                 print(f"   C of {k:16s} {c['c_bytes'] / 1e6:6.2f} MB ({c['const_bytes'] / 1e6:.2f} MB constants), "
                       f"generated {c['gen_s']:.1f} s, gcc -O1 {c['gcc_s']:.1f} s")
+            # the same C compiled as helisym compiles it (unguarded where store-dense, split into
+            # units compiled at once), against the whole files above, in the same run
+            from helisym.model.compiled import compile_jobs
+
+            for k in ("df/dy helisym", "f generated"):
+                fn = {"df/dy helisym": jac, "f generated": f_g}[k]
+                c = compiled(fn, wd, pipeline=True)
+                err = float(np.max(np.abs(np.array(c["fun"](y0)) - np.array(libs[k]["fun"](y0)))))
+                tp = interleaved({"whole": lambda: libs[k]["fun"](y0), "prepared": lambda: c["fun"](y0)}, args.rounds)
+                print(f"   {k:16s} compiled as helisym does ({c['units']} units, {compile_jobs()} jobs): gcc -O1 "
+                      f"{c['gcc_s']:.1f} s against {libs[k]['gcc_s']:.1f} s whole ({c['gcc_s'] / libs[k]['gcc_s']:.2f}); "
+                      f"run time {fmt(tp['prepared'][0])} against {fmt(tp['whole'][0])} "
+                      f"({tp['prepared'][0] / tp['whole'][0]:.2f}); max difference {err:.1e}")
             tc = interleaved({k: (lambda c=c: c["fun"](y0)) for k, c in libs.items()}, args.rounds)
             for k, (med, lo, hi) in tc.items():
                 err = float(np.max(np.abs(np.array(libs[k]["fun"](y0)) - np.array(

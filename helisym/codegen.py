@@ -364,16 +364,18 @@ def generate(model, out, *, y0=None, u0=None, t0: float = 0.0, overwrite: bool =
 
 
 def compiled_model(model, functions: Sequence[str] = DEFAULT_FUNCTIONS, *, cc: str | None = None, opt: str = "-O1",
-                   timeout: float = 1800.0, cache=True, workdir=None) -> CompiledFunctions:
+                   timeout: float = 1800.0, cache=True, workdir=None, jobs: int | None = None) -> CompiledFunctions:
     """Compiled Functions of a model (names as in :func:`model_functions`).
 
     With a cache (default: on) the library is keyed by the model's fingerprint (configuration,
     aircraft data, code version: :attr:`HelicopterModel.fingerprint`), the function names, the
     compiler and the flags; a hit loads it without generating or compiling anything. A model
-    without a fingerprint is keyed by its generated C.
+    without a fingerprint is keyed by its generated C. ``jobs``: compiler processes for the
+    large generated file (:func:`helisym.model.compiled.compile_jobs`: by default the cores
+    available, or ``$HELISYM_CC_JOBS``).
     """
     fns = model_functions(model, functions)
     fp = getattr(model, "fingerprint", "")
     parts = {"model": fp, "which": list(functions)} if fp else None
     return compile_functions(fns, name=BASENAME + "_fns", key_parts=parts, cc=cc, opt=opt, timeout=timeout,
-                             cache=cache, workdir=workdir)
+                             cache=cache, workdir=workdir, jobs=jobs)

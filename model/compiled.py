@@ -22,7 +22,7 @@ from typing import Mapping, Sequence
 
 import casadi as ca
 
-__all__ = ["BASENAME", "compile_library", "compile_functions", "CompiledFunctions"]
+__all__ = ["BASENAME", "PIPELINE", "compile_library", "compile_functions", "compile_jobs", "CompiledFunctions"]
 
 BASENAME = "helisym_model"
 
@@ -70,20 +70,86 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def _compile(cc: str, opt: str, src: Path, lib: Path, timeout: float) -> None:
+#: How the generated C is prepared before compilation (part of the library cache keys):
+#: :func:`helisym.model.c_source.unguard_outputs`, then :func:`helisym.model.c_source.split_units`.
+PIPELINE = "unguard-split-1"
+#: Generated C per translation unit, at least [bytes]: smaller files are compiled whole.
+UNIT_BYTES = 500_000
+
+
+def compile_jobs(jobs: int | None = None) -> int:
+    """Parallel compiler processes: ``jobs``, else ``$HELISYM_CC_JOBS``, else the cores this
+    process may use (at most 8)."""
+    if jobs is None:
+        env = os.environ.get("HELISYM_CC_JOBS", "").strip()
+        if env:
+            if not env.isdigit() or int(env) < 1:
+                raise ValueError(f"HELISYM_CC_JOBS: got {env!r}; expected a positive integer")
+            jobs = int(env)
+        else:
+            try:
+                jobs = len(os.sched_getaffinity(0))
+            except AttributeError:                      # not on Linux
+                jobs = os.cpu_count() or 1
+            jobs = min(jobs, 8)
+    if not isinstance(jobs, int) or jobs < 1:
+        raise ValueError(f"jobs: got {jobs!r}; expected a positive integer")
+    return jobs
+
+
+def _run_all(commands: list[list[str]], timeout: float) -> None:
+    """Run the compiler ``commands`` at once; raise with the first failure's message."""
+    import time
+
+    procs = [subprocess.Popen(c, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for c in commands]
+    end = time.monotonic() + timeout
+    try:
+        for p in procs:
+            try:
+                _, err = p.communicate(timeout=max(end - time.monotonic(), 0.0))
+            except subprocess.TimeoutExpired:
+                raise RuntimeError(f"compilation timed out after {timeout:.0f} s") from None
+            if p.returncode:
+                raise RuntimeError(f"compilation failed: {err.strip()[:2000]}")
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+
+
+def _compile(cc: str, opt: str, src: Path, lib: Path, timeout: float, jobs: int | None = None) -> int:
     """Compile ``src`` into ``lib``, atomically (a temporary file in the same folder, then
-    ``os.replace``): an interrupted compilation never leaves a truncated library."""
+    ``os.replace``): an interrupted compilation never leaves a truncated library.
+
+    The C is first prepared (:data:`PIPELINE`, :mod:`helisym.model.c_source`): the store-dense
+    output guards of CasADi's bodies removed, then, for a file of more than :data:`UNIT_BYTES`,
+    split into up to :func:`compile_jobs` units compiled at once and linked. ``src`` itself is
+    not changed. Returns the number of units."""
+    from helisym.model import c_source
+
+    text = c_source.unguard_outputs(src.read_text())
+    parts = max(1, min(compile_jobs(jobs), len(text) // UNIT_BYTES))
+    units = c_source.split_units(text, parts)
     fd, tmp = tempfile.mkstemp(prefix=f".{lib.name}.", suffix=".tmp", dir=lib.parent)
     os.close(fd)
     try:
-        proc = subprocess.run(_compile_command(cc, opt, src, Path(tmp)), capture_output=True, text=True,
-                              timeout=timeout)
-        if proc.returncode:
-            raise RuntimeError(f"compilation failed: {proc.stderr.strip()[:2000]}")
+        with tempfile.TemporaryDirectory(prefix=".build-", dir=lib.parent) as build:
+            paths = []
+            for k, unit in enumerate(units):
+                paths.append(Path(build) / f"{src.stem}_{k}.c")
+                paths[-1].write_text(unit)
+            if len(paths) == 1:
+                _run_all([_compile_command(cc, opt, paths[0], Path(tmp))], timeout)
+            else:
+                objs = [p.with_suffix(".o") for p in paths]
+                _run_all([[cc, opt, "-fPIC", "-c", str(p), "-o", str(o)] for p, o in zip(paths, objs)], timeout)
+                _run_all([[cc, "-shared", *map(str, objs), "-o", tmp, "-lm"]], timeout)
         os.replace(tmp, lib)
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
+    return len(units)
 
 
 def _copy_atomic(src: Path, dst: Path) -> None:
@@ -99,7 +165,7 @@ def _copy_atomic(src: Path, dst: Path) -> None:
 
 
 def compile_library(folder, *, cc: str | None = None, opt: str = "-O1", timeout: float = 600.0,
-                    cache=False) -> Path:
+                    cache=False, jobs: int | None = None) -> Path:
     """Compile ``helisym_model.c`` in ``folder`` into a shared library; returns its path.
 
     Parameters
@@ -116,6 +182,9 @@ def compile_library(folder, *, cc: str | None = None, opt: str = "-O1", timeout:
         Reuse a library compiled before from the same source (SHA-256 of the ``.c`` and ``.h``
         files) with the same compiler (resolved path and ``--version``) and flags; ``False``
         (default) always compiles. The library is copied into ``folder`` either way.
+    jobs : int, optional
+        Compiler processes for a large file (:func:`compile_jobs`; the C is compiled in that
+        many pieces at once, :func:`_compile`).
 
     Raises
     ------
@@ -131,15 +200,16 @@ def compile_library(folder, *, cc: str | None = None, opt: str = "-O1", timeout:
     lib = folder / f"lib{BASENAME}.so"
     store = _cache.resolve_cache(cache)
     if store is None:
-        _compile(cc, opt, src, lib, timeout)
+        _compile(cc, opt, src, lib, timeout, jobs)
         return lib
     key = _cache.fingerprint("library", source=_sha256(src), header=_sha256(hdr) if hdr.exists() else None,
-                             compiler=_compiler_identity(cc), command=_compile_command("cc", opt, Path("x.c"), Path("x.so")))
+                             compiler=_compiler_identity(cc), command=_compile_command("cc", opt, Path("x.c"), Path("x.so")),
+                             pipeline=PIPELINE)
     hit = store.load_files("library", key, [lib.name])
     if hit is not None:
         _copy_atomic(hit / lib.name, lib)
         return lib
-    _compile(cc, opt, src, lib, timeout)
+    _compile(cc, opt, src, lib, timeout, jobs)
     store.store_files("library", key, {lib.name: lib}, meta={"source": str(src)})
     return lib
 
@@ -188,7 +258,7 @@ def _load_cached(store, key: str, lib_name: str, functions) -> tuple[dict, Path]
 
 def compile_functions(functions: Sequence[ca.Function], *, name: str = "helisym_functions", key_parts=None,
                       cc: str | None = None, opt: str = "-O1", timeout: float = 1800.0, cache=False,
-                      workdir=None) -> CompiledFunctions:
+                      workdir=None, jobs: int | None = None) -> CompiledFunctions:
     """Generate C for ``functions``, compile it into one shared library and load it.
 
     Parameters
@@ -201,7 +271,7 @@ def compile_functions(functions: Sequence[ca.Function], *, name: str = "helisym_
         With a cache: what identifies the functions without generating them (e.g. a model
         fingerprint and the function names, see :func:`compiled_model`). A hit then skips
         generation and compilation. Without it the key is the SHA-256 of the generated C.
-    cc, opt, timeout
+    cc, opt, timeout, jobs
         As :func:`compile_library`.
     cache : bool, path or helisym.model.cache.Cache
         See :func:`compile_library`; default ``False``.
@@ -222,6 +292,7 @@ def compile_functions(functions: Sequence[ca.Function], *, name: str = "helisym_
     lib_name = f"lib{name}.so"
     names = [f.name() for f in functions]
     ident = {"compiler": _compiler_identity(cc), "command": _compile_command("cc", opt, Path("x.c"), Path("x.so")),
+             "pipeline": PIPELINE,
              "name": name, "functions": names}
     if store is not None and key_parts is not None:
         key = _cache.fingerprint("compiled", **ident, parts=key_parts)
@@ -245,7 +316,7 @@ def compile_functions(functions: Sequence[ca.Function], *, name: str = "helisym_
             return CompiledFunctions(got[0], got[1], c_bytes, True, t_gen, 0.0)
     lib = wd / lib_name
     t0 = time.perf_counter()
-    _compile(cc, opt, src, lib, timeout)
+    _compile(cc, opt, src, lib, timeout, jobs)
     t_cc = time.perf_counter() - t0
     if workdir is None:
         src.unlink()                              # keep only the library in the temporary folder
