@@ -646,7 +646,7 @@ def compile_rhs(model, directory: str | Path | None = None, *, opt: str = "-O1",
     import hashlib
     import tempfile
 
-    from helisym.model.compiled import BASENAME, compile_library
+    from helisym.model.compiled import BASENAME, CODEGEN_OPTIONS, compile_library
 
     _model_f(model)
     f = generated_form(model)["f"]              # a HelicopterModel's blades expanded to SX, same values
@@ -654,7 +654,7 @@ def compile_rhs(model, directory: str | Path | None = None, *, opt: str = "-O1",
     root = Path(directory) if directory is not None else Path(tempfile.gettempdir()) / "helisym_rhs"
     root.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=root) as tmp:
-        cg = ca.CodeGenerator(f"{BASENAME}.c", {"with_header": False})
+        cg = ca.CodeGenerator(f"{BASENAME}.c", {"with_header": False, **CODEGEN_OPTIONS})
         cg.add(f)
         cg.add(jac)
         cg.generate(tmp + "/")

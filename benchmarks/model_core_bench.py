@@ -347,7 +347,7 @@ def compiled(fun: ca.Function, workdir: str, pipeline: bool = False) -> dict:
     processes), else the generated file whole, as CasADi writes it."""
     from helisym.model import compiled as _compiled
 
-    cg = ca.CodeGenerator(f"{fun.name()}.c", {"with_header": False})
+    cg = ca.CodeGenerator(f"{fun.name()}.c", {"with_header": False, **_compiled.CODEGEN_OPTIONS})
     cg.add(fun)
     t0 = time.perf_counter()
     path = cg.generate(workdir + os.sep)

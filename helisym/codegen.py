@@ -37,7 +37,7 @@ from helisym.io import OutputDir
 from helisym.model.assembly import generated_form
 # the compiler machinery lives in the model layer (analysis.response compiles the model too);
 # re-exported here, where it always was
-from helisym.model.compiled import (BASENAME, CompiledFunctions, _compile, _compile_command,  # noqa: F401
+from helisym.model.compiled import (BASENAME, CODEGEN_OPTIONS, CompiledFunctions, _compile, _compile_command,  # noqa: F401
                                     _compiler_identity, _copy_atomic, _find_compiler, _load_cached, _sha256,
                                     _temp_dir, compile_functions, compile_library)
 
@@ -324,7 +324,7 @@ def generate(model, out, *, y0=None, u0=None, t0: float = 0.0, overwrite: bool =
     if y0.size != model.n_states or u0.size != 4:
         raise ValueError(f"y0 must have {model.n_states} values and u0 4, got {y0.size} and {u0.size}")
     with tempfile.TemporaryDirectory() as tmp:
-        opts = {"with_header": True}
+        opts = {"with_header": True, **CODEGEN_OPTIONS}
         if prefix:
             opts["prefix"] = prefix.rstrip("_")          # CasADi's internal symbols: <prefix>_casadi_...
         cg = ca.CodeGenerator(f"{BASENAME}.c", opts)

@@ -22,7 +22,7 @@ from typing import Mapping, Sequence
 
 import casadi as ca
 
-__all__ = ["BASENAME", "PIPELINE", "compile_library", "compile_functions", "compile_jobs", "CompiledFunctions"]
+__all__ = ["BASENAME", "CODEGEN_OPTIONS", "PIPELINE", "compile_library", "compile_functions", "compile_jobs", "CompiledFunctions"]
 
 BASENAME = "helisym_model"
 
@@ -73,6 +73,10 @@ def _sha256(path: Path) -> str:
 #: How the generated C is prepared before compilation (part of the library cache keys):
 #: :func:`helisym.model.c_source.unguard_outputs`, then :func:`helisym.model.c_source.split_units`.
 PIPELINE = "unguard-split-1"
+#: Options of :class:`casadi.CodeGenerator` for every file helisym generates: without CasADi's
+#: comment of each MX instruction (``verbose``), which for the full model's Jacobian are 1 MB of
+#: its 8 MB (mostly the index lists of nonzero selections, written out a second time).
+CODEGEN_OPTIONS = {"verbose": False}
 #: Generated C per translation unit, at least [bytes]: smaller files are compiled whole.
 UNIT_BYTES = 500_000
 
@@ -302,7 +306,7 @@ def compile_functions(functions: Sequence[ca.Function], *, name: str = "helisym_
     wd = Path(workdir) if workdir is not None else _temp_dir("helisym-cc-")
     wd.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    cg = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+    cg = ca.CodeGenerator(f"{name}.c", {"with_header": False, **CODEGEN_OPTIONS})
     for f in functions:
         cg.add(f)
     cg.generate(str(wd) + os.sep)
