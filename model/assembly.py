@@ -877,14 +877,24 @@ class _Assembly:
         # Structured Jacobians (implicit-function theorem on the residual).
         partials = self.jacobian_core()
         perm = np.argsort(np.concatenate([self.z_idx, self.e_idx])).tolist()
-        n_e = len(e_idx)
+        n_e, n_z = len(e_idx), len(z_idx)
         e_cols = ca.DM(ca.Sparsity.triplet(n, n_e, e_idx, list(range(n_e))), 1.0)
+        e_rows = ca.DM(ca.Sparsity.triplet(n, n, e_idx, e_idx), 1.0)           # keeps the explicit rows
+        z_rows = ca.DM(ca.Sparsity.triplet(n, n_z, z_idx, list(range(n_z))), 1.0)
 
         def dydot_dw(yy, uu, tt, pp, yd):
+            # d y_dot / d w in the state's order: the coupled rates' rows dz = -D with
+            # D = r_z[z]^-1 r_w[z], the explicit rates' rows -(r_w[e] + r_z[e] dz), as one product
+            # -E r_w + (E r_z - Z) D (E: the explicit rows, Z: the coupled rows' places), the same
+            # operations in the same order as stacking and permuting the two (bit for bit), without
+            # the intermediate matrices of the stacking (issue #13: the C's sparsity patterns)
             r_w, r_z = partials(yy, uu, tt, pp, yd[z_idx])
-            dz = -ca.solve(r_z[z_idx, :], r_w[z_idx, :], _LINSOL)
-            de = -(r_w[e_idx, :] + ca.mtimes(r_z[e_idx, :], dz))
-            return ca.vertcat(dz, de)[perm, :]
+            d = ca.solve(r_z[z_idx, :], r_w[z_idx, :], _LINSOL)
+            k = ca.mtimes(e_rows, r_z) - z_rows
+            acc = -ca.mtimes(e_rows, r_w)
+            # mac accumulates into its third argument's pattern: that of the sum
+            pattern = acc.sparsity().unite(ca.mtimes(k.sparsity(), d.sparsity()))
+            return ca.mac(k, d, ca.project(acc, pattern))
 
         out = ca.MX.sym("out_y_dot", n)
         jw = dydot_dw(y, u, t, p, out)

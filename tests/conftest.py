@@ -40,6 +40,7 @@ FAST_MODULES = frozenset({
     "tests/model/test_blade.py",
     "tests/model/test_blade_dynamics.py",
     "tests/model/test_blade_foreshortening.py",
+    "tests/model/test_c_source.py",
     "tests/model/test_controls.py",
     "tests/model/test_empennage.py",
     "tests/model/test_fuselage.py",

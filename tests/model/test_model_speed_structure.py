@@ -104,6 +104,9 @@ def test_f_and_residual_jacobians_equal_plain_ad(small):
     yd = np.array(small.f(y0, U0, t0))
     custom = np.hstack([np.array(v) for v in small.f.jacobian()(y0, U0, t0, yd)])
     ref = np.array(plain(y0, U0, t0))
+    # the structured Jacobian's pattern holds every structural nonzero of plain AD's
+    jf_sp = ca.horzcat(*[small.f.jacobian().sparsity_out(i) for i in range(3)])
+    assert plain.sparsity_out(0).is_subset(jf_sp)
     scale = np.maximum(np.max(np.abs(ref), axis=1, keepdims=True), 1e-12)
     assert np.max(np.abs(custom - ref) / scale) < 1e-10
     # ca.jacobian of an expression containing f goes through the structured Jacobian, also when f is
