@@ -18,8 +18,10 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
+# one OpenBLAS thread unless set: the study's dense algebra (218 x 218) is slower threaded on a
+# shared 2-core machine, and its results do not then depend on the machine's core count
 study: $(STAMP)
-	$(VENV)/bin/helisym study --out $(OUT) --overwrite
+	OPENBLAS_NUM_THREADS=$${OPENBLAS_NUM_THREADS:-1} $(VENV)/bin/helisym study --out $(OUT) --overwrite
 
 # pytest-xdist: one worker per core (CI has 2), whole modules per worker (their fixtures built once)
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)

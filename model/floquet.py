@@ -158,7 +158,7 @@ def _sorted(mu: np.ndarray) -> np.ndarray:
 
 def monodromy(A_of_t: Callable[[float], np.ndarray], period: float, *, t0: float = 0.0,
               method: str = "DOP853", rtol: float = 1e-12, atol: float = 1e-12,
-              n_steps: int | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+              n_steps: int | None = None, workers: int = 1) -> tuple[np.ndarray, dict[str, Any]]:
     """Monodromy matrix ``Phi(t0 + T)`` of ``Phi_dot = A(t) Phi``, ``Phi(t0) = I``.
 
     Parameters
@@ -178,6 +178,12 @@ def monodromy(A_of_t: Callable[[float], np.ndarray], period: float, *, t0: float
         Tolerances of ``solve_ivp`` (relative; absolute, on entries of ``Phi`` that start at 0 or 1).
     n_steps : int, optional
         Steps of the Magnus integrator (default 200).
+    workers : int, optional
+        Magnus: threads computing the steps' exponentials ``exp(Omega_k)`` (each from its own two
+        evaluations of ``A``) at once; they are multiplied in step order, so ``Phi(T)`` is the same
+        for any number of workers. ``A_of_t`` must then be safe to call from several threads
+        (:meth:`helisym.model.linearize.PeriodicLinearModel.A` is: CasADi evaluates without the
+        GIL). Default 1.
 
     Returns
     -------
@@ -193,16 +199,29 @@ def monodromy(A_of_t: Callable[[float], np.ndarray], period: float, *, t0: float
         steps = 200 if n_steps is None else int(n_steps)
         if steps < 1:
             raise ValueError(f"n_steps must be >= 1, got {steps}")
+        if not isinstance(workers, (int, np.integer)) or workers < 1:
+            raise ValueError(f"workers must be a positive integer, got {workers!r}")
         h = period / steps
         c1, c2 = 0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0
-        phi = np.eye(n)
-        for k in range(steps):
+
+        def step(k):
             t = t0 + k * h
             a1 = np.asarray(A_of_t(t + c1 * h), dtype=float)
             a2 = np.asarray(A_of_t(t + c2 * h), dtype=float)
             om = 0.5 * h * (a1 + a2) + (np.sqrt(3.0) / 12.0) * h * h * (a2 @ a1 - a1 @ a2)
-            phi = sla.expm(om) @ phi
-        return phi, {"method": "magnus", "n_steps": steps, "nfev": 2 * steps}
+            return sla.expm(om)
+
+        phi = np.eye(n)
+        if workers == 1:
+            for k in range(steps):
+                phi = step(k) @ phi
+        else:
+            from concurrent.futures import ThreadPoolExecutor
+
+            with ThreadPoolExecutor(max_workers=int(workers)) as pool:
+                for e_k in pool.map(step, range(steps)):            # in step order
+                    phi = e_k @ phi
+        return phi, {"method": "magnus", "n_steps": steps, "nfev": 2 * steps, "workers": int(workers)}
 
     # Phi stacked column by column (Fortran order): y = vec(Phi), y_dot = (I kron A) y, so the
     # Jacobian the implicit methods need is block diagonal -- given exactly, sparse
@@ -306,7 +325,8 @@ def hill_exponents(A_of_t: Callable[[float], np.ndarray], period: float, *, n_ha
 
 def floquet(A_of_t: Callable[[float], np.ndarray], period: float, *, method: str = "integrate",
             t0: float = 0.0, rtol: float = 1e-12, atol: float = 1e-12, integrator: str = "DOP853",
-            n_steps: int | None = None, n_harmonics: int = 10, n_samples: int | None = None) -> FloquetResult:
+            n_steps: int | None = None, n_harmonics: int = 10, n_samples: int | None = None,
+            workers: int = 1) -> FloquetResult:
     """Floquet analysis of ``x_dot = A(t) x`` with period ``T``.
 
     Parameters
@@ -330,6 +350,8 @@ def floquet(A_of_t: Callable[[float], np.ndarray], period: float, *, method: str
         Magnus steps per period (default 200).
     n_harmonics, n_samples : int, optional
         Hill truncation and samples.
+    workers : int, optional
+        Magnus: threads for the steps (:func:`monodromy`); default 1.
 
     Returns
     -------
@@ -340,7 +362,7 @@ def floquet(A_of_t: Callable[[float], np.ndarray], period: float, *, method: str
     if method not in ("integrate", "magnus"):
         raise ValueError(f"method must be 'integrate', 'magnus' or 'hill', got {method!r}")
     phi, stats = monodromy(A_of_t, period, t0=t0, method="magnus" if method == "magnus" else integrator,
-                           rtol=rtol, atol=atol, n_steps=n_steps)
+                           rtol=rtol, atol=atol, n_steps=n_steps, **({"workers": workers} if method == "magnus" else {}))
     mu, vl, vr = sla.eig(phi, left=True, right=True, check_finite=False)
     order = _sorted(mu)
     mu, vl, vr = mu[order], vl[:, order], vr[:, order]

@@ -490,7 +490,8 @@ class PeriodicLinearModel:
         self._period.append(tau)
         return tau
 
-    def floquet(self, *, method: str = "magnus", n_steps: int = 64, period: float | None = None, **kwargs):
+    def floquet(self, *, method: str = "magnus", n_steps: int = 64, period: float | None = None,
+                workers: int | None = None, **kwargs):
         """Floquet analysis of ``z_dot = A(Omega t) z`` (:func:`helisym.model.floquet.floquet`).
 
         Parameters
@@ -504,6 +505,10 @@ class PeriodicLinearModel:
         period : float, optional
             Period [s]; default :meth:`period` (the shortest verified one, so the exponents are
             defined modulo ``2 pi i / period``).
+        workers : int, optional
+            Magnus: threads evaluating the steps (Jacobians and exponentials) at once
+            (:func:`helisym.model.floquet.monodromy`; the result does not depend on it). Default:
+            the cores this process may use, at most 4.
         **kwargs
             Passed on to ``floquet``.
 
@@ -515,7 +520,20 @@ class PeriodicLinearModel:
 
         tau = self.period() if period is None else float(period)
         om = self.rotor_speed
+        if method == "magnus":
+            kwargs["workers"] = _default_workers() if workers is None else workers
         return floquet(lambda t: self.A(om * t), tau, method=method, n_steps=n_steps, **kwargs)
+
+
+def _default_workers(limit: int = 4) -> int:
+    """The cores this process may use, at most ``limit``."""
+    import os
+
+    try:
+        n = len(os.sched_getaffinity(0))
+    except AttributeError:                               # not on Linux
+        n = os.cpu_count() or 1
+    return max(1, min(n, limit))
 
 
 def _operating_point(model, trim, method: str, n_psi: int, p=None) -> dict[str, Any]:

@@ -177,6 +177,14 @@ def test_periodic_similarity_exact_exponents():
         err.append(np.abs(phi - sla.expm(L * T)).max())
         assert stats["n_steps"] == n
     assert 11 < err[0] / err[1] < 22
+    # the steps on several threads: the same product, in the same order, bit for bit
+    phi1, _ = monodromy(A, T, method="magnus", n_steps=40)
+    phi3, stats3 = monodromy(A, T, method="magnus", n_steps=40, workers=3)
+    assert np.array_equal(phi1, phi3) and stats3["workers"] == 3
+    assert np.array_equal(floquet(A, T, method="magnus", n_steps=40, workers=2).multipliers,
+                          floquet(A, T, method="magnus", n_steps=40).multipliers)
+    with pytest.raises(ValueError, match="workers must be a positive integer"):
+        monodromy(A, T, method="magnus", n_steps=4, workers=0)
 
 
 def test_resolution_floor_of_the_monodromy_route():

@@ -115,6 +115,10 @@ def test_hover_averaged_poles_are_floquet_exponents(hover_qs):
     res = plm.floquet(n_steps=24)
     half = plm.floquet(n_steps=12)
     assert res.reliable.all()
+    # the Magnus steps on several threads (the model's Jacobians evaluated at once, each periodic
+    # model fresh: no cached Jacobian): the same monodromy matrix bit for bit as one thread
+    one, three = (periodic_linearization(m, tr).floquet(n_steps=24, workers=w) for w in (1, 3))
+    assert np.array_equal(one.monodromy, three.monodromy) and np.array_equal(one.monodromy, res.monodromy)
     mt = match_exponents(res.exponents, avg, res.frequency)
     scale = np.maximum(np.abs(avg), 1.0)
     assert np.max(np.abs(mt.difference) / scale) < 4e-3
