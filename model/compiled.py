@@ -91,11 +91,9 @@ def compile_jobs(jobs: int | None = None) -> int:
                 raise ValueError(f"HELISYM_CC_JOBS: got {env!r}; expected a positive integer")
             jobs = int(env)
         else:
-            try:
-                jobs = len(os.sched_getaffinity(0))
-            except AttributeError:                      # not on Linux
-                jobs = os.cpu_count() or 1
-            jobs = min(jobs, 8)
+            from helisym.model.parallel import available_cores
+
+            jobs = available_cores(8)
     if not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs: got {jobs!r}; expected a positive integer")
     return jobs

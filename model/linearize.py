@@ -521,19 +521,11 @@ class PeriodicLinearModel:
         tau = self.period() if period is None else float(period)
         om = self.rotor_speed
         if method == "magnus":
-            kwargs["workers"] = _default_workers() if workers is None else workers
+            from helisym.model.parallel import available_cores
+
+            kwargs["workers"] = available_cores(4) if workers is None else workers
         return floquet(lambda t: self.A(om * t), tau, method=method, n_steps=n_steps, **kwargs)
 
-
-def _default_workers(limit: int = 4) -> int:
-    """The cores this process may use, at most ``limit``."""
-    import os
-
-    try:
-        n = len(os.sched_getaffinity(0))
-    except AttributeError:                               # not on Linux
-        n = os.cpu_count() or 1
-    return max(1, min(n, limit))
 
 
 def _operating_point(model, trim, method: str, n_psi: int, p=None) -> dict[str, Any]:

@@ -22,10 +22,13 @@ FILES = ("correlation.json", "correlation.md", "correlation_ballin_b1.png", "cor
 def run(ctx, od) -> list[str]:
     """Run the step; returns the markdown section of the report."""
     from helisym.correlation import DATA_DIR, correlate, write_outputs
+    from helisym.model.parallel import available_cores
 
+    # the two cases in two processes where there are two cores (the same metrics as one process
+    # on one OpenBLAS thread, docs/correlation.md; make study sets one)
     res = ctx.cached(("correlation", CASES), lambda: correlate(
         [DATA_DIR / c for c in CASES], aircraft=ctx.aircraft,
-        model_options=dict(ctx.model_options)),
+        model_options=dict(ctx.model_options), workers=available_cores(len(CASES))),
         timing="correlation")
     lines = write_outputs(res, od, title="Correlation with UH-60A flight test (Ballin Fig. B1 and Fig. D1)",
                           level=2)

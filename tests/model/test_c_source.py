@@ -135,8 +135,11 @@ def test_compile_reports_a_failing_unit(tmp_path, monkeypatch):
 
 
 def test_compile_jobs(monkeypatch):
+    from helisym.model.parallel import available_cores
+
     monkeypatch.delenv("HELISYM_CC_JOBS", raising=False)
-    assert 1 <= compiled.compile_jobs() <= 8
+    assert compiled.compile_jobs() == available_cores(8) and 1 <= available_cores(1) == 1
+    assert available_cores() >= available_cores(2) >= 1
     assert compiled.compile_jobs(3) == 3
     monkeypatch.setenv("HELISYM_CC_JOBS", "5")
     assert compiled.compile_jobs() == 5
