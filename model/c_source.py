@@ -164,8 +164,18 @@ def top_level_items(source: str) -> list[tuple[str, str]] | None:
     return items
 
 
+#: Marks the definitions that lose ``static`` in a split file: linkable between its units, not
+#: exported from the library (and not interposable by another library's symbols of the same name).
+_INTERNAL = "HELISYM_INTERNAL"
+_INTERNAL_DEF = ("#if defined(__GNUC__) || defined(__clang__)\n"
+                 f"#define {_INTERNAL} __attribute__((visibility(\"hidden\")))\n"
+                 f"#else\n#define {_INTERNAL}\n#endif\n")
+
+
 def _no_static(text: str) -> str:
-    return re.sub(r"^static\s+", "", text)
+    if re.match(r"static\s+", text):
+        return _INTERNAL + " " + re.sub(r"^static\s+", "", text)
+    return text
 
 
 def split_units(source: str, parts: int) -> list[str]:
@@ -206,7 +216,7 @@ def split_units(source: str, parts: int) -> list[str]:
         home[idx] = unit
         loads[unit] += lines
     used = sorted(set(home.values()) | {0})
-    units: dict[int, list[str]] = {p: [] for p in used}
+    units: dict[int, list[str]] = {p: [_INTERNAL_DEF] for p in used}
     for idx, (kind, text) in enumerate(items):
         if kind == "pp":
             for u in units.values():
@@ -223,7 +233,8 @@ def split_units(source: str, parts: int) -> list[str]:
                 u.append(body if p == where else proto)
         else:
             body = _no_static(text)
-            decl = "extern " + body.split("=")[0].rstrip().rstrip(";").rstrip() + ";\n"
+            head = body.split("=")[0].rstrip().rstrip(";").rstrip()
+            decl = "extern " + head + ";\n"
             for p, u in units.items():
                 u.append(body if p == 0 else decl)
     return ["".join(units[p]) for p in used]

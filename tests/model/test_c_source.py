@@ -95,7 +95,7 @@ def test_split_units_link_into_the_same_library(tmp_path):
     assert c_source.split_units(src, 1) == [src]
     # each moved body is defined in exactly one unit
     for name in ("casadi_f0", "casadi_f1", "casadi_f2"):
-        defs = [len(re.findall(rf"\nint {name}\([^;{{]*\) {{\n", u)) for u in units]
+        defs = [len(re.findall(rf"\n(?:HELISYM_INTERNAL )?int {name}\([^;{{]*\) {{\n", u)) for u in units]
         assert sum(defs) == 1, name
     objs = []
     for k, u in enumerate(units):
@@ -105,6 +105,13 @@ def test_split_units_link_into_the_same_library(tmp_path):
     lib = tmp_path / "libsplit.so"
     subprocess.run([CC, "-shared", *objs, "-o", str(lib), "-lm"], check=True)
     _check_library(lib, fns)
+    # the bodies that lost `static` are linked between the units but not exported by the library
+    # (another library's symbols of the same name cannot interpose), the entry points are
+    nm = shutil.which("nm")
+    if nm:
+        exported = subprocess.run([nm, "-D", "--defined-only", str(lib)], capture_output=True, text=True).stdout
+        assert re.search(r"\bgen_top\b", exported) or re.search(r"\btop\b", exported)
+        assert not re.search(r"_f0\b", exported)
     with pytest.raises(ValueError, match="parts must be at least 1"):
         c_source.split_units(src, 0)
 
