@@ -141,11 +141,13 @@ def _compile(cc: str, opt: str, src: Path, lib: Path, timeout: float, jobs: int 
             for k, unit in enumerate(units):
                 paths.append(Path(build) / f"{src.stem}_{k}.c")
                 paths[-1].write_text(unit)
+            inc = ["-I", str(src.parent.resolve())]            # includes relative to the source, as before
             if len(paths) == 1:
-                _run_all([_compile_command(cc, opt, paths[0], Path(tmp))], timeout)
+                cmd = _compile_command(cc, opt, paths[0], Path(tmp))
+                _run_all([cmd[:1] + inc + cmd[1:]], timeout)
             else:
                 objs = [p.with_suffix(".o") for p in paths]
-                _run_all([[cc, opt, "-fPIC", "-c", str(p), "-o", str(o)] for p, o in zip(paths, objs)], timeout)
+                _run_all([[cc, opt, *inc, "-fPIC", "-c", str(p), "-o", str(o)] for p, o in zip(paths, objs)], timeout)
                 _run_all([[cc, "-shared", *map(str, objs), "-o", tmp, "-lm"]], timeout)
         os.replace(tmp, lib)
     finally:
