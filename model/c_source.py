@@ -10,13 +10,13 @@ same order, on the same data).
   want. A body with thousands of such stores among few other statements is thousands of basic
   blocks with long-lived values across them, where gcc -O1's SSA and register passes grow faster
   than linearly: the full model's ``assembly_pre_jacobian`` (2,416 stores in 8,190 lines) took
-  15 s of the Jacobian's 34 s. :func:`unguard_outputs` points each output, once, either at the
-  caller's buffer or at a local sink and stores unconditionally (2.4 s for that function). Long
-  straight-line bodies with few stores per line are left as they are: there the branches split a
-  huge basic block into pieces, which gcc's register allocation needs (the blade Jacobian's
-  kernel, 1,858 stores in 49,889 lines, took 4.4 s guarded and 14.4 s unguarded).
-  :data:`UNGUARD_DENSITY` is the threshold between the two, measured on the full model's C
-  (docs/performance.md).
+  18.4 s alone, a third of the whole Jacobian file's time. :func:`unguard_outputs` points each
+  output, once, either at the caller's buffer or at a local sink and stores unconditionally
+  (3.9 s for that body). Long straight-line bodies with few stores per line are left as they
+  are: there the branches split a huge basic block into pieces, which gcc's register allocation
+  needs (the blade Jacobian's kernel-input Jacobian, 0.037 stores per line in 49,892 lines: 7.1 s
+  guarded, 17.3 s unguarded). :data:`UNGUARD_DENSITY` is the threshold between the two,
+  measured on the full model's C (``benchmarks/c_compile_bench.py``, docs/performance.md).
 - **One translation unit.** gcc compiles one file on one core. :func:`split_units` distributes
   the file's ``casadi_f<N>`` function definitions over several files, balanced by their lines,
   that compile in parallel into objects linked into one library. The functions lose ``static``
@@ -35,9 +35,9 @@ import re
 __all__ = ["UNGUARD_DENSITY", "MAX_SINK", "unguard_outputs", "split_units", "top_level_items"]
 
 #: Guarded output stores per line of a function body from which :func:`unguard_outputs` rewrites
-#: it. Measured on the full model's Jacobian (docs/performance.md): the bodies with 0.24-0.35 compile
-#: several times faster unguarded; those with 0.04-0.12 (long straight-line kernels) compile
-#: slower.
+#: it. Measured on the full model's Jacobian (``benchmarks/c_compile_bench.py``, docs/performance.md):
+#: the body with 0.30 compiles 4.7 times faster unguarded; among those with 0.04-0.11 some compile
+#: faster and the longest 2.4 times slower, which their density does not tell apart.
 UNGUARD_DENSITY = 0.2
 #: Largest output (nonzeros) given a local sink; larger outputs keep their guards (the sink
 #: lives on the stack: 16,384 doubles are 128 kB).
