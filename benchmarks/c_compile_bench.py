@@ -51,18 +51,8 @@ def _gcc(src: Path, out: Path, *, shared: bool = True) -> float:
 
 
 def _alone(items, idx: int) -> str:
-    """The file with only item ``idx``'s body defined (every other function and array declared)."""
-    out = []
-    for j, (kind, text) in enumerate(items):
-        if kind == "pp":
-            out.append(text)
-        elif kind == "func":
-            body = re.sub(r"^static\s+", "", text)
-            out.append(body if j == idx else body[:body.index("{")].rstrip() + ";\n")
-        else:
-            body = re.sub(r"^static\s+", "", text)
-            out.append("extern " + body.split("=")[0].rstrip().rstrip(";").rstrip() + ";\n")
-    return "".join(out)
+    """The unit holding only item ``idx``'s body (every other function and array declared)."""
+    return c_source.assemble_units(items, {idx: 1})[1]
 
 
 def main(argv=None) -> int:

@@ -885,9 +885,10 @@ class _Assembly:
         def dydot_dw(yy, uu, tt, pp, yd):
             # d y_dot / d w in the state's order: the coupled rates' rows dz = -D with
             # D = r_z[z]^-1 r_w[z], the explicit rates' rows -(r_w[e] + r_z[e] dz), as one product
-            # -E r_w + (E r_z - Z) D (E: the explicit rows, Z: the coupled rows' places), the same
-            # operations in the same order as stacking and permuting the two (bit for bit), without
-            # the intermediate matrices of the stacking (issue #13: the C's sparsity patterns)
+            # -E r_w + (E r_z - Z) D (E: the explicit rows, Z: the coupled rows' places): the same
+            # pattern and values (to round-off: the sums run in another order) as stacking and
+            # permuting the two, without the stacking's intermediate 218 x 225 matrices (issue #13:
+            # the C's sparsity patterns and copies; validation MC11)
             r_w, r_z = partials(yy, uu, tt, pp, yd[z_idx])
             d = ca.solve(r_z[z_idx, :], r_w[z_idx, :], _LINSOL)
             k = ca.mtimes(e_rows, r_z) - z_rows

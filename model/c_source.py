@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import re
 
-__all__ = ["UNGUARD_DENSITY", "MAX_SINK", "unguard_outputs", "split_units", "top_level_items"]
+__all__ = ["UNGUARD_DENSITY", "MAX_SINK", "unguard_outputs", "split_units", "assemble_units", "top_level_items"]
 
 #: Guarded output stores per line of a function body from which :func:`unguard_outputs` rewrites
 #: it. Measured on the full model's Jacobian (``benchmarks/c_compile_bench.py``, docs/performance.md):
@@ -173,9 +173,7 @@ _INTERNAL_DEF = ("#if defined(__GNUC__) || defined(__clang__)\n"
 
 
 def _no_static(text: str) -> str:
-    if re.match(r"static\s+", text):
-        return _INTERNAL + " " + re.sub(r"^static\s+", "", text)
-    return text
+    return re.sub(r"^static\s+", _INTERNAL + " ", text)
 
 
 def split_units(source: str, parts: int) -> list[str]:
@@ -215,6 +213,13 @@ def split_units(source: str, parts: int) -> list[str]:
         unit = min(range(parts), key=lambda p: loads[p])
         home[idx] = unit
         loads[unit] += lines
+    return list(assemble_units(items, home).values())
+
+
+def assemble_units(items, home: dict[int, int]) -> dict[int, str]:
+    """Translation units from :func:`top_level_items` ``items`` and ``home``, the unit of each
+    function item to move (index into ``items`` -> unit number; every other function and all
+    data stay in unit 0): ``{unit: source}`` in unit order, unit 0 first."""
     used = sorted(set(home.values()) | {0})
     units: dict[int, list[str]] = {p: [_INTERNAL_DEF] for p in used}
     for idx, (kind, text) in enumerate(items):
@@ -237,4 +242,4 @@ def split_units(source: str, parts: int) -> list[str]:
             decl = "extern " + head + ";\n"
             for p, u in units.items():
                 u.append(body if p == 0 else decl)
-    return ["".join(units[p]) for p in used]
+    return {p: "".join(units[p]) for p in used}

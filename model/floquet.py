@@ -179,7 +179,7 @@ def monodromy(A_of_t: Callable[[float], np.ndarray], period: float, *, t0: float
     n_steps : int, optional
         Steps of the Magnus integrator (default 200).
     workers : int, optional
-        Magnus: threads computing the steps' exponentials ``exp(Omega_k)`` (each from its own two
+        Magnus (ignored by the other methods): threads computing the steps' exponentials ``exp(Omega_k)`` (each from its own two
         evaluations of ``A``) at once; they are multiplied in step order, so ``Phi(T)`` is the same
         for any number of workers. ``A_of_t`` must then be safe to call from several threads
         (:meth:`helisym.model.linearize.PeriodicLinearModel.A` is: CasADi evaluates without the
@@ -362,7 +362,7 @@ def floquet(A_of_t: Callable[[float], np.ndarray], period: float, *, method: str
     if method not in ("integrate", "magnus"):
         raise ValueError(f"method must be 'integrate', 'magnus' or 'hill', got {method!r}")
     phi, stats = monodromy(A_of_t, period, t0=t0, method="magnus" if method == "magnus" else integrator,
-                           rtol=rtol, atol=atol, n_steps=n_steps, **({"workers": workers} if method == "magnus" else {}))
+                           rtol=rtol, atol=atol, n_steps=n_steps, workers=workers)
     mu, vl, vr = sla.eig(phi, left=True, right=True, check_finite=False)
     order = _sorted(mu)
     mu, vl, vr = mu[order], vl[:, order], vr[:, order]

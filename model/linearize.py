@@ -527,7 +527,6 @@ class PeriodicLinearModel:
         return floquet(lambda t: self.A(om * t), tau, method=method, n_steps=n_steps, **kwargs)
 
 
-
 def _operating_point(model, trim, method: str, n_psi: int, p=None) -> dict[str, Any]:
     from helisym.model.controls import mixing_matrix
 
