@@ -44,8 +44,9 @@ unsteady-aerodynamic states make the helicopter problem stiff).
   ``csparse`` LU.
 - **Progress and ctrl-C.** A tiny CasADi callback inside the right-hand side reports the time
   reached to a ``tqdm`` bar (shown only once a run has lasted ``progress_delay`` = 2 s) and is the
-  Python code at which a pending ctrl-C is handled; a SIGINT handler installed for the run (main
-  thread) notes it, CVODES fails the step and the run re-raises ``KeyboardInterrupt`` at once.
+  Python code at which a pending ctrl-C is handled; the run is
+  :func:`~helisym.model.interrupt.interruptible` (a SIGINT handler notes it), CVODES fails the step
+  and the run re-raises ``KeyboardInterrupt`` at once.
   Nothing is returned and nothing is written (:meth:`TimeResponse.to_csv` writes atomically,
   after the run, and refuses to replace a file unless asked).
 
@@ -61,7 +62,6 @@ import csv
 import dataclasses
 import io
 import math
-import threading
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -75,6 +75,7 @@ from helisym.analysis.inputs import (PITCH_CHANNELS, STICK_CHANNELS, ChannelTabl
                                      read_channels, zero)
 from helisym.io import atomic_write_text
 from helisym.model.assembly import generated_form, rotor_speed_of
+from helisym.model.interrupt import interrupt_noted, interruptible
 
 __all__ = ["TimeResponse", "SimulationError", "Simulator", "simulate", "compile_rhs", "plot_response", "read_flight_test",
            "RIGID_BODY_CHANNELS", "OUTPUT_UNITS", "DISPLAY_UNITS", "DEFAULT_RTOL", "DEFAULT_ATOL", "natural_atol"]
@@ -365,11 +366,10 @@ class _Progress(ca.Callback):
         ca.Callback.__init__(self)
         self.bar, self.t0, self.t1 = None, 0.0, 0.0
         self.reached = 0.0
-        self.interrupted = False
         self.construct("helisym_progress", {})
 
     def start(self, bar, t0: float, t1: float) -> None:
-        self.bar, self.t0, self.t1, self.reached, self.interrupted = bar, t0, t1, t0, False
+        self.bar, self.t0, self.t1, self.reached = bar, t0, t1, t0
 
     def stop(self) -> None:
         self.bar = None
@@ -387,49 +387,12 @@ class _Progress(ca.Callback):
         return ca.Sparsity.dense(1, 1)
 
     def eval(self, arg):
-        try:
-            t = min(float(arg[0]), self.t1)
-            if t > self.reached:
-                if self.bar is not None:
-                    self.bar.update(t - self.reached)
-                self.reached = t
-            return [ca.DM.zeros(1, 1)]
-        except KeyboardInterrupt:
-            self.interrupted = True
-            raise
-
-
-def _catch_sigint(cb: _Progress):
-    """Note a ctrl-C in ``cb.interrupted`` (then behave as before) while CVODES runs.
-
-    A SIGINT during CasADi's C++ code is handled by Python at the next Python code run -- the
-    progress callback inside the right-hand side -- where the ``KeyboardInterrupt`` makes CasADi
-    fail the step with a generic error; the flag tells the run to re-raise ``KeyboardInterrupt``.
-    Only possible in the main thread (elsewhere, nothing is installed); nothing either where
-    SIGINT is ignored (a background job of a non-interactive shell inherits it so): a ctrl-C
-    that the process ignores neither stops the run nor turns a later CVODES failure into an
-    interrupt. Returns the restorer.
-    """
-    import signal
-
-    if threading.current_thread() is not threading.main_thread():
-        return lambda: None
-    previous = signal.getsignal(signal.SIGINT)
-    if previous == signal.SIG_IGN:
-        return lambda: None
-
-    def handler(signum, frame):
-        cb.interrupted = True
-        if callable(previous):
-            previous(signum, frame)
-        else:
-            raise KeyboardInterrupt
-
-    try:
-        signal.signal(signal.SIGINT, handler)
-    except ValueError:  # pragma: no cover - not the main interpreter
-        return lambda: None
-    return lambda: signal.signal(signal.SIGINT, previous)
+        t = min(float(arg[0]), self.t1)
+        if t > self.reached:
+            if self.bar is not None:
+                self.bar.update(t - self.reached)
+            self.reached = t
+        return [ca.DM.zeros(1, 1)]
 
 
 def _model_f(model) -> ca.Function:
@@ -922,7 +885,6 @@ class Simulator:
                    leave=False, bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.3f}/{total:.3f} s [{elapsed}<{remaining}]")
         cb = self._progress
         cb.start(bar, t0, t_final)
-        restore = _catch_sigint(cb)
         segments = hist.segments(t0, t_final)
         ys = np.full((grid.size, n), np.nan)
         done = 0                                     # output times produced so far
@@ -933,43 +895,43 @@ class Simulator:
         stats = dict.fromkeys(_STAT_KEYS, 0) | dict.fromkeys(_TIME_KEYS, 0.0)
         wall = _time.perf_counter()
         cpu = _time.process_time()
-        try:
-            for si, (ta, tb, va, slope) in enumerate(segments):
-                # output times on (ta, tb]; one within 1e-12 s of tb is taken at tb
-                tol = 1e-12 * max(1.0, abs(tb))
-                stop = done + int(np.searchsorted(grid[done:], tb + tol, side="right"))
-                sel = grid[done:stop]
-                seg_grid = sel.copy()
-                if seg_grid.size and seg_grid[-1] >= tb - tol:
-                    seg_grid[-1] = tb
-                else:
-                    seg_grid = np.append(seg_grid, tb)
-                integ = self._integrator(f"simulate_piece{si}", ta, seg_grid.tolist())
-                pk = np.concatenate([u0 + va, slope, [ta]])
-                try:
-                    res = integ(x0=xk, p=pk)
-                except RuntimeError as exc:
-                    if cb.interrupted or "KeyboardInterrupt" in str(exc):
-                        raise KeyboardInterrupt from None
-                    why = str(exc).strip().splitlines()[-1]
-                    partial = (_assemble(model, grid[:done], ys[:done], hist, u0, rot, {}, label, {"failed": why})
-                               if done else None)
-                    raise SimulationError(f"CVODES failed on the piece [{ta:g}, {tb:g}] s after reaching "
-                                          f"t = {cb.reached:.6g} s: {why}", partial) from None
-                st = integ.stats()
-                for k in _STAT_KEYS:
-                    stats[k] += int(st.get(k, 0))
-                for k in _TIME_KEYS:
-                    v = float(st.get(k, 0.0))
-                    stats[k] += v if math.isfinite(v) else 0.0
-                xf = np.array(res["xf"]).reshape(n, -1).T * scale       # (len(seg_grid), n)
-                ys[done:stop] = xf[:sel.size]
-                done = stop
-                xk = xf[-1] / scale
-        finally:
-            restore()
-            cb.stop()
-            bar.close()
+        with interruptible():                        # a ctrl-C inside CVODES: KeyboardInterrupt
+            try:
+                for si, (ta, tb, va, slope) in enumerate(segments):
+                    # output times on (ta, tb]; one within 1e-12 s of tb is taken at tb
+                    tol = 1e-12 * max(1.0, abs(tb))
+                    stop = done + int(np.searchsorted(grid[done:], tb + tol, side="right"))
+                    sel = grid[done:stop]
+                    seg_grid = sel.copy()
+                    if seg_grid.size and seg_grid[-1] >= tb - tol:
+                        seg_grid[-1] = tb
+                    else:
+                        seg_grid = np.append(seg_grid, tb)
+                    integ = self._integrator(f"simulate_piece{si}", ta, seg_grid.tolist())
+                    pk = np.concatenate([u0 + va, slope, [ta]])
+                    try:
+                        res = integ(x0=xk, p=pk)
+                    except RuntimeError as exc:
+                        if interrupt_noted() or "KeyboardInterrupt" in str(exc):
+                            raise KeyboardInterrupt from None
+                        why = str(exc).strip().splitlines()[-1]
+                        partial = (_assemble(model, grid[:done], ys[:done], hist, u0, rot, {}, label, {"failed": why})
+                                   if done else None)
+                        raise SimulationError(f"CVODES failed on the piece [{ta:g}, {tb:g}] s after reaching "
+                                              f"t = {cb.reached:.6g} s: {why}", partial) from None
+                    st = integ.stats()
+                    for k in _STAT_KEYS:
+                        stats[k] += int(st.get(k, 0))
+                    for k in _TIME_KEYS:
+                        v = float(st.get(k, 0.0))
+                        stats[k] += v if math.isfinite(v) else 0.0
+                    xf = np.array(res["xf"]).reshape(n, -1).T * scale       # (len(seg_grid), n)
+                    ys[done:stop] = xf[:sel.size]
+                    done = stop
+                    xk = xf[-1] / scale
+            finally:
+                cb.stop()
+                bar.close()
         wall = _time.perf_counter() - wall
         cpu = _time.process_time() - cpu
         if done != grid.size:  # pragma: no cover - bookkeeping guard

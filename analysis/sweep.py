@@ -64,6 +64,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from helisym.analysis.margins import margin_columns, margin_row
+from helisym.model.interrupt import interruptible
 from helisym.trim.condition import MAX_AIRSPEED, MAX_STATION, MAX_TURN_RATE, MAX_WEIGHT
 
 __all__ = ["SweepPoint", "SweepTable", "SweepFileError", "KEY_COLUMNS", "sweep_grid", "run_sweep", "read_sweep",
@@ -331,6 +332,7 @@ def _model_and_system(spec: _Spec, point: SweepPoint, prebuilt=None):
     return cache[key]
 
 
+@interruptible()
 def _solve(task: Mapping[str, Any], spec: _Spec, prebuilt=None) -> dict[str, Any]:
     """Solve one point: returns its CSV row and its trim unknowns (for warm starts)."""
     from helisym.trim.trim import trim_sweep
@@ -684,6 +686,7 @@ def _runs(points: list[SweepPoint], n_slots: int) -> list[list[SweepPoint]]:
     return out
 
 
+@interruptible()
 def run_sweep(points: Sequence[SweepPoint], *, aircraft=None, model_options: Mapping[str, Any] | None = None,
               out=None, workers: int | None = None, scheduler=None, harmonics: int = 2, solver: str = "newton",
               method: str | None = None, tol: float = 1e-9, lateral: str = "auto", limits: bool = False,

@@ -257,11 +257,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     from helisym.io import OutputError
     from helisym.model.aircraft import AircraftDataError
+    from helisym.model.interrupt import interruptible
 
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        with interruptible():     # a ctrl-C that CasADi turned into a solver error still ends the run
+            return int(args.func(args) or 0)
     except KeyboardInterrupt:
         print("helisym: interrupted", file=sys.stderr)
         return 130

@@ -47,6 +47,7 @@ FAST_MODULES = frozenset({
     "tests/model/test_hover_linear_sanity.py",
     "tests/model/test_inflow.py",
     "tests/model/test_inflow_hub.py",
+    "tests/model/test_interrupt.py",
     "tests/model/test_mbc.py",
     "tests/model/test_outputs_cl.py",
     "tests/model/test_rigid_body.py",

@@ -42,6 +42,7 @@ from typing import Any, Callable, Mapping, Sequence
 import casadi as ca
 import numpy as np
 
+from helisym.model.interrupt import interruptible
 from helisym.model.layout import Block, Layout
 
 __all__ = [
@@ -915,6 +916,7 @@ def _check_and_pack(solver, status, ok, x, G, tol, labels, iterations, counter, 
                        time_s=t_solve, setup_s=t_setup, stats=dict(stats))
 
 
+@interruptible()
 def solve_newton(F: ca.Function, z0, *args, method: str = "newton", tol: float = 1e-10,
                  max_iter: int = 50, labels: Sequence[str] | None = None, count: bool = True,
                  options: Mapping[str, Any] | None = None) -> SolveResult:
@@ -981,6 +983,7 @@ def solve_newton(F: ca.Function, z0, *args, method: str = "newton", tol: float =
                            t2 - t1, t1 - t0, st, detail)
 
 
+@interruptible()
 def solve_ipopt(F: ca.Function, z0, *args, objective: Callable | ca.Function | None = None,
                 lbx=None, ubx=None, tol: float = 1e-10, max_iter: int = 200,
                 labels: Sequence[str] | None = None, options: Mapping[str, Any] | None = None,
@@ -1139,6 +1142,7 @@ class NewtonSolver:
             return None, Js
         return f.solve, Js
 
+    @interruptible()
     def solve(self, z0, *params, tol: float = 1e-10, max_iter: int = 50, labels: Sequence[str] | None = None,
               reuse: bool = False, contraction: float = 0.25, jacobian=None,
               max_halvings: int = 12, lower=None, upper=None) -> SolveResult:

@@ -59,6 +59,7 @@ from typing import Any, Mapping, Sequence
 import casadi as ca
 import numpy as np
 
+from helisym.model.interrupt import interruptible
 from helisym.trim.harmonic import ConvergenceError
 
 __all__ = ["ShootingResult", "ShootingTrim", "periodic_shooting", "shooting_trim", "build_flow",
@@ -287,6 +288,7 @@ class ShootingResult:
         return res
 
 
+@interruptible()
 def periodic_shooting(ode: ca.Function, y0, period: float, p=(), *, free: Sequence[int] = (),
                       conditions: ca.Function | None = None, mean: Sequence[int] = (), shift=None, scale=None,
                       tol: float = 1e-10, max_iter: int = 30, integrator_options: Mapping[str, Any] | None = None,

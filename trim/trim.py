@@ -13,6 +13,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from helisym.model.interrupt import interruptible
 from helisym.trim.condition import FlightCondition
 
 
@@ -34,6 +35,7 @@ _SPEC_DEFAULTS = dict(free=(), fixed={}, bounds={}, objective=None, limits=True)
 _OPTION_DEFAULTS = SolveOptions()
 
 
+@interruptible()
 def trim(model, condition: FlightCondition, *, harmonics: int = 2, method: str = "simultaneous",
          solver: str = "ipopt", objective: Callable[[Mapping[str, Any]], Any] | None = None,
          free: Sequence[str] = (), fixed: Mapping[str, float] | None = None, x0=None,
@@ -400,6 +402,7 @@ _SPEC_KEYS = ("free", "fixed", "bounds", "objective", "limits")
 _OPTION_KEYS = ("method", "solver", "tol", "max_iter", "hessian", "reuse_jacobian", "derivatives")
 
 
+@interruptible()
 def _solve_trim(model, condition: FlightCondition, *, harmonics: int = 2, x0=None, n_points: int | None = None,
                 system: TrimSystem | None = None, design: Mapping[str, float] | None = None, check: bool = True,
                 **spec_and_options) -> TrimResult:

@@ -50,6 +50,7 @@ import casadi as ca
 import numpy as np
 
 from helisym.maneuver.reduced import REDUCED_OUTPUTS, REDUCED_STATES, ReducedModel
+from helisym.model.interrupt import interruptible
 
 __all__ = ["ManeuverProblem", "ManeuverResult", "ManeuverError", "Obstacle", "Bias", "solve", "limit_violations",
            "transcription_error", "RADAU_3",
@@ -599,6 +600,7 @@ class _Transcription:
         return out
 
 
+@interruptible()
 def solve(problem: ManeuverProblem, *, max_iter: int = 1000, tol: float = 1e-8, print_level: int = 0,
           progress: bool = False) -> ManeuverResult:
     """Solve a :class:`ManeuverProblem` by Radau collocation and IPOPT (module docstring).

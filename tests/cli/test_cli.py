@@ -57,3 +57,26 @@ def test_study_refuses_to_overwrite(tmp_path):
     r = run("study", "--out", str(tmp_path), "--quiet")
     assert r.returncode == 2 and "report.md" in r.stderr
     assert (tmp_path / "report.md").read_text() == "mine"
+
+
+def test_a_sigint_turned_into_an_error_exits_130(monkeypatch, capsys):
+    """A ctrl-C that CasADi swallowed and turned into another error (see helisym.model.interrupt)
+    still ends the command as interrupted: status 130, one line."""
+    import signal
+
+    import helisym.cli as cli
+
+    def command(args):
+        try:
+            signal.raise_signal(signal.SIGINT)
+        except KeyboardInterrupt:
+            pass
+        raise ValueError("IPOPT: NonIpopt_Exception_Thrown")
+
+    monkeypatch.setattr(cli, "_cmd_aircraft", command)
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        assert main(["aircraft"]) == 130
+    finally:
+        signal.signal(signal.SIGINT, inherited)
+    assert capsys.readouterr().err == "helisym: interrupted\n"

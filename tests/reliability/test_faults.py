@@ -100,6 +100,40 @@ def test_killed_sweep_resumes_without_loss_or_duplicates(tmp_path, sig, seed):
     assert all(r["status"] == "ok" for r in read_sweep(out).rows)
 
 
+def test_a_sigint_that_casadi_turns_into_an_error_stops_the_sweep(tmp_path, monkeypatch):
+    """A SIGINT that lands while CasADi's SWIG layer converts arguments is dropped there, or comes
+    out as ``NotImplementedError`` ("Wrong number or type of arguments"): a killed sweep above once
+    took it for a failed point and finished all 39. The sweep must stop at once, with nothing of
+    the interrupted point written, and resume from where it stopped."""
+    real = sw._model_and_system
+    calls = []
+
+    def casadi_like(spec, point, prebuilt=None):
+        calls.append(point.key)
+        if len(calls) == 2:
+            try:
+                signal.raise_signal(signal.SIGINT)       # the handler raises before this returns
+            except KeyboardInterrupt:
+                pass                                     # ... and CasADi swallows it
+            raise NotImplementedError("Wrong number or type of arguments for overloaded function 'plus'")
+        return real(spec, point, prebuilt)
+
+    monkeypatch.setattr(sw, "_model_and_system", casadi_like)
+    out = tmp_path / "margins.csv"
+    grid = sweep_grid(SPEEDS[:3], weight_lb=WEIGHTS[:1])
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)   # CI may start with it ignored
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            run_sweep(grid, model_options=OPTS, out=out, workers=0)
+    finally:
+        signal.signal(signal.SIGINT, inherited)
+    rows = rows_on_disk(out)
+    assert len(calls) == 2 and len(rows) == 1                 # the first point, and nothing after
+    assert read_sweep(out).rows[0]["status"] == "ok"
+    t = run_sweep(grid, model_options=OPTS, out=out, workers=0)
+    assert t.n_skipped == 1 and t.n_computed == 2 and all(r["status"] == "ok" for r in t.rows)
+
+
 def _children(pid: int) -> list[int]:
     out = []
     for d in Path("/proc").iterdir():
