@@ -10,7 +10,8 @@ Radau collocation and IPOPT; replayed on the full periodic model with the regula
 ``maneuver_accel-decel.json`` and ``.png``; exit status 1 if the optimum breaks a limit, the replay
 does not complete or the transcription error exceeds 1e-2 m/s.
 
-Default: the paper's 218-state model (about 2 minutes); ``--quick``: the small quasi-steady model.
+Default: the paper's 218-state model (about 2 minutes); ``--quick``: the small quasi-steady model,
+replayed at the simulations' tolerances (``replay.QUICK_TOLERANCES``).
 """
 from __future__ import annotations
 
@@ -20,6 +21,7 @@ import sys
 import helisym
 from helisym.maneuver import averaged_model, reduced_model
 from helisym.maneuver.cases import accel_decel, report, run_case
+from helisym.maneuver.replay import QUICK_TOLERANCES
 
 QUICK = {"aero": "quasi_steady", "n_modes": 3, "n_elements": 2, "n_aero_stations": 8}
 
@@ -36,7 +38,8 @@ def main(argv=None) -> int:
     print(f"accel-decel: {len(problem.path)} path limits, objective {problem.objective!r}, "
           f"{problem.n_intervals} intervals, {rm.n_states} states")
     print(f"  path {dict(problem.path)}; via {list(problem.via)}")
-    res = run_case("accel-decel", rm, problem=problem, out=args.out, overwrite=args.overwrite)
+    res = run_case("accel-decel", rm, problem=problem, out=args.out, overwrite=args.overwrite,
+                   replay_options=QUICK_TOLERANCES if args.quick else None)
     return report(res.summary)
 
 

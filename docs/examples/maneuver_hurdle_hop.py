@@ -9,7 +9,8 @@ a path constraint on the height over the ground track (``Obstacle``, its edges s
 ``maneuver_accel_decel.py``; writes ``maneuver_hurdle-hop.json`` and ``.png``; exit status 1 if a
 check fails.
 
-Default: the paper's 218-state model (about 2 minutes); ``--quick``: the small quasi-steady model.
+Default: the paper's 218-state model (about 2 minutes); ``--quick``: the small quasi-steady model,
+replayed at the simulations' tolerances (``replay.QUICK_TOLERANCES``).
 """
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ import sys
 import helisym
 from helisym.maneuver import averaged_model, reduced_model
 from helisym.maneuver.cases import hurdle_hop, report, run_case
+from helisym.maneuver.replay import QUICK_TOLERANCES
 
 QUICK = {"aero": "quasi_steady", "n_modes": 3, "n_elements": 2, "n_aero_stations": 8}
 
@@ -35,7 +37,8 @@ def main(argv=None) -> int:
     print(f"hurdle-hop: {len(problem.path)} path limits, {len(problem.obstacles)} obstacle, objective "
           f"{problem.objective!r}, {problem.n_intervals} intervals")
     print(f"  obstacle {problem.obstacles[0]}; final {dict(problem.final)}")
-    res = run_case("hurdle-hop", rm, problem=problem, out=args.out, overwrite=args.overwrite)
+    res = run_case("hurdle-hop", rm, problem=problem, out=args.out, overwrite=args.overwrite,
+                   replay_options=QUICK_TOLERANCES if args.quick else None)
     return report(res.summary)
 
 

@@ -9,7 +9,7 @@ limits, roll within +-45 deg. Replayed on the full periodic model; writes ``mane
 and ``.png`` (the largest distance from the path in the summary); exit status 1 if a check fails.
 
 Default: the paper's 218-state model (about 3 minutes); ``--quick``: the small quasi-steady model and
-two turns instead of four (the tests).
+two turns instead of four, replayed at the simulations' tolerances (``replay.QUICK_TOLERANCES``; the tests).
 """
 from __future__ import annotations
 
@@ -19,6 +19,7 @@ import sys
 import helisym
 from helisym.maneuver import averaged_model, reduced_model
 from helisym.maneuver.cases import report, run_case, slalom
+from helisym.maneuver.replay import QUICK_TOLERANCES
 
 QUICK = {"aero": "quasi_steady", "n_modes": 3, "n_elements": 2, "n_aero_stations": 8}
 TURNS = 4
@@ -36,7 +37,8 @@ def main(argv=None) -> int:
     problem = slalom(rm, turns=QUICK_TURNS if args.quick else TURNS)   # helisym/maneuver/cases.py: path, limits
     print(f"slalom: {len(problem.path)} path limits, objective {problem.objective!r}, {problem.duration:.1f} s, "
           f"{problem.n_intervals} intervals")
-    res = run_case("slalom", rm, problem=problem, out=args.out, overwrite=args.overwrite)
+    res = run_case("slalom", rm, problem=problem, out=args.out, overwrite=args.overwrite,
+                   replay_options=QUICK_TOLERANCES if args.quick else None)
     return report(res.summary)
 
 

@@ -45,7 +45,7 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Mapping
 
 import numpy as np
 
@@ -120,12 +120,15 @@ class CaseResult:
 
 def run_case(name: str, rm, *, problem: ManeuverProblem | None = None, full_model=None, refine_iterations: int = 0,
              n_intervals: int | None = None, out: Path | None = None, overwrite: bool = False,
-             progress: bool = False) -> CaseResult:
+             progress: bool = False, replay_options: Mapping[str, float] | None = None) -> CaseResult:
     """Solve case ``name`` (:data:`CASES`) on the reduced model ``rm``, optionally refine it on the
     averaged model (``refine_iterations`` passes of :func:`helisym.maneuver.replay.refine`; 0: none),
     replay it on ``full_model`` (default the reduced model's source) and, with ``out``, write
     ``out/maneuver_<name>.json`` and ``.png``. ``problem`` replaces the case's own problem (a
     variant posed by the caller; ``name`` then only names the outputs).
+
+    ``replay_options`` are passed to :func:`~helisym.maneuver.replay.replay` (its CVODES
+    tolerances ``rtol``, ``atol``; e.g. :data:`~helisym.maneuver.replay.QUICK_TOLERANCES`).
 
     The summary holds the duration, iterations and times of the solves, the transcription error,
     the active constraints, and the deviation of each replay from the optimum it flies.
@@ -151,7 +154,7 @@ def run_case(name: str, rm, *, problem: ManeuverProblem | None = None, full_mode
     t_refine = time.perf_counter() - t0
     target = rm.source.source if full_model is None else full_model
     t0 = time.perf_counter()
-    full = replay(refined, target)
+    full = replay(refined, target, **(replay_options or {}))
     t_full = time.perf_counter() - t0
     summary = {
         "case": name,
@@ -174,7 +177,7 @@ def run_case(name: str, rm, *, problem: ManeuverProblem | None = None, full_mode
     }
     if refinement is not None:                         # the coarse optimum flown too: what the refinement gained
         t0 = time.perf_counter()
-        cf = replay(coarse, target)
+        cf = replay(coarse, target, **(replay_options or {}))
         summary["coarse_full_replay"] = {**cf.deviation, "wall_s": round(time.perf_counter() - t0, 2)}
     if od is not None:
         try:

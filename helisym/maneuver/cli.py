@@ -5,7 +5,8 @@ averaged model of the paper's configuration and the reduced model stitched from 
 :mod:`helisym.maneuver.reduced`), solves the case (:mod:`helisym.maneuver.cases`), replays it on the
 full periodic model and writes ``DIR/maneuver_<case>.json`` and ``.png``; existing outputs are
 refused unless ``--overwrite``, before any work. ``--quick`` uses the small quasi-steady model
-(3 modes, 8 stations) throughout.
+(3 modes, 8 stations) throughout, replayed at the simulations' tolerances
+(:data:`helisym.maneuver.replay.QUICK_TOLERANCES`).
 """
 from __future__ import annotations
 
@@ -46,7 +47,7 @@ def run(args) -> int:
     from helisym.maneuver import averaged_model
     from helisym.maneuver.cases import run_case
     from helisym.maneuver.ocp import ManeuverError
-    from helisym.maneuver.replay import RefinementError
+    from helisym.maneuver.replay import QUICK_TOLERANCES, RefinementError
     from helisym.maneuver.reduced import DEFAULT_GRID_KN, reduced_model
     from helisym.model.assembly import build_model
 
@@ -61,7 +62,8 @@ def run(args) -> int:
     rm = reduced_model(mm, grid_kn=QUICK_GRID_KN if args.quick else DEFAULT_GRID_KN, rotor=args.rotor)
     try:
         res = run_case(args.case, rm, refine_iterations=args.refine, n_intervals=args.intervals, out=args.out,
-                       overwrite=args.overwrite, progress=args.progress)
+                       overwrite=args.overwrite, progress=args.progress,
+                       replay_options=QUICK_TOLERANCES if args.quick else None)
     except (ManeuverError, RefinementError) as exc:
         raise UserError(str(exc)) from None
     s = res.summary

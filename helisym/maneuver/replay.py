@@ -37,7 +37,8 @@ from helisym.maneuver.ocp import (_CONTROL_SCALE, CONTROL_NAMES, Bias, ManeuverR
                                   rotor_state_scales, solve)
 from helisym.maneuver.reduced import _exact_terms, averaged_power, quasi_static
 
-__all__ = ["Replay", "Refinement", "RefinementError", "feedback_gain", "replay", "refine", "FEEDBACK_WEIGHTS", "REFINE_TOLERANCE"]
+__all__ = ["Replay", "Refinement", "RefinementError", "feedback_gain", "replay", "refine", "FEEDBACK_WEIGHTS", "REFINE_TOLERANCE",
+           "QUICK_TOLERANCES"]
 
 #: The regulator's weights: the deviation that costs as much as 0.02 rad of blade pitch on each
 #: channel -- velocity 1 m/s, rates 0.1 rad/s, attitude 0.05 rad, position 3 m.
@@ -110,6 +111,16 @@ def _start_state(res: ManeuverResult):
 
         eq = equilibrium(rm.source, FlightCondition(airspeed=v0, lateral="zero_sideslip"))
     return eq
+
+
+#: CVODES tolerances of the quick replays (the tests, ``--quick``): those of helisym's simulations
+#: (:data:`helisym.analysis.response.DEFAULT_RTOL`, ``DEFAULT_ATOL``; here on every state in its SI
+#: unit) instead of :func:`replay`'s own ``1e-6`` / ``1e-8``. The replay measures deviations of
+#: metres and degrees. Measured on 2026-12-25, these moved them by at most 1.2e-5 (m/s, deg, m) on
+#: the quick slalom replayed on the small model (42 states), in 9.5 s instead of 45 s (11,383 CVODES
+#: steps instead of 36,090), and by at most 1.8e-5 on the dash of ``tests/maneuver`` replayed on
+#: its averaged model, in 30 s instead of 76.
+QUICK_TOLERANCES = {"rtol": 1e-4, "atol": 1e-6}
 
 
 def replay(res: ManeuverResult, target="averaged", *, gain: np.ndarray | None = None, rtol: float = 1e-6,

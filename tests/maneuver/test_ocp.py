@@ -17,7 +17,7 @@ import pytest
 from helisym.maneuver import averaged_model
 from helisym.maneuver.ocp import Bias, ManeuverError, ManeuverProblem, Obstacle, solve
 from helisym.maneuver.reduced import reduced_model
-from helisym.maneuver.replay import replay
+from helisym.maneuver.replay import QUICK_TOLERANCES, replay
 from helisym.model.assembly import build_model
 from helisym.trim.condition import KNOT
 
@@ -132,9 +132,10 @@ def test_bias_enters_as_a_first_order_correction(rm):
 
 def test_replay_on_the_averaged_model(rm):
     """The dash flown on the averaged model with the regulator: it completes, and the deviation
-    from the optimum is reported by group (velocity below 2 m/s here)."""
+    from the optimum is reported by group (velocity below 2 m/s here). At the quick replays'
+    tolerances (the deviations within 2e-5 of those at replay's own, in 30 s instead of 76)."""
     res = solve(_dash(rm, 10 * DEG))
-    rp = replay(res, "averaged")
+    rp = replay(res, "averaged", **QUICK_TOLERANCES)
     assert rp.deviation["completed"]
     assert set(rp.deviation) >= {"velocity", "rates", "attitude", "position", "feedback"}
     assert rp.deviation["velocity"] < 2.0

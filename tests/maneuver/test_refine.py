@@ -21,8 +21,8 @@ import pytest
 from helisym.maneuver import averaged_model
 from helisym.maneuver.ocp import ManeuverProblem, limit_violations, solve
 from helisym.maneuver.reduced import REDUCED_STATES, averaged_power, reduced_model
-from helisym.maneuver.replay import (REFINE_TOLERANCE, TRUST_THRESHOLDS, _defect, _moving_most, _remaining, _step, _trust_region,
-                                     refine, replay)
+from helisym.maneuver.replay import (QUICK_TOLERANCES, REFINE_TOLERANCE, TRUST_THRESHOLDS, _defect, _moving_most,
+                                     _remaining, _step, _trust_region, refine, replay)
 from helisym.model.assembly import build_model
 from helisym.trim.condition import KNOT
 
@@ -114,10 +114,11 @@ def test_refined_optimum_obeys_the_averaged_model(case):
 
 def test_refined_optimum_is_flown_more_closely(case):
     """On the averaged model with the regulator, the refined optimum's position deviation is at
-    most half the coarse one's (on this dash 0.74 m coarse, 0.09 m refined)."""
+    most half the coarse one's (on this dash 0.74 m coarse, 0.09 m refined), at the quick
+    replays' tolerances."""
     _, coarse, R = case
-    a = replay(coarse, "averaged").deviation
-    b = replay(R.result, "averaged").deviation
+    a = replay(coarse, "averaged", **QUICK_TOLERANCES).deviation
+    b = replay(R.result, "averaged", **QUICK_TOLERANCES).deviation
     assert a["completed"] and b["completed"]
     assert b["position"] < 0.5 * a["position"], (a, b)
 
