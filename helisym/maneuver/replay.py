@@ -32,6 +32,7 @@ import casadi as ca
 import numpy as np
 from scipy.linalg import solve_continuous_are
 
+from helisym.analysis.response import DEFAULT_ATOL, DEFAULT_RTOL
 from helisym.maneuver.model import ManeuverModel, earth_velocity, equilibrium
 from helisym.maneuver.ocp import (_CONTROL_SCALE, CONTROL_NAMES, Bias, ManeuverResult, _proximal_rows, _state_scales,
                                   rotor_state_scales, solve)
@@ -120,7 +121,7 @@ def _start_state(res: ManeuverResult):
 #: the quick slalom replayed on the small model (42 states), in 9.5 s instead of 45 s (11,383 CVODES
 #: steps instead of 36,090), and by at most 1.8e-5 on the dash of ``tests/maneuver`` replayed on
 #: its averaged model, in 30 s instead of 76.
-QUICK_TOLERANCES = {"rtol": 1e-4, "atol": 1e-6}
+QUICK_TOLERANCES = {"rtol": DEFAULT_RTOL, "atol": DEFAULT_ATOL}
 
 
 def replay(res: ManeuverResult, target="averaged", *, gain: np.ndarray | None = None, rtol: float = 1e-6,
