@@ -179,9 +179,9 @@ def monodromy(A_of_t: Callable[[float], np.ndarray], period: float, *, t0: float
     n_steps : int, optional
         Steps of the Magnus integrator (default 200).
     workers : int, optional
-        Magnus (ignored by the other methods): threads computing the steps' exponentials ``exp(Omega_k)`` (each from its own two
-        evaluations of ``A``) at once; they are multiplied in step order, so ``Phi(T)`` is the same
-        for any number of workers. ``A_of_t`` must then be safe to call from several threads
+        Magnus (ignored by the other methods): threads computing the steps' exponentials
+        ``exp(Omega_k)`` (each from its own two evaluations of ``A``) at once; they are multiplied
+        in step order, so ``Phi(T)`` is the same for any number of workers. ``A_of_t`` must then be safe to call from several threads
         (:meth:`helisym.model.linearize.PeriodicLinearModel.A` is: CasADi evaluates without the
         GIL). Default 1.
 

@@ -38,8 +38,8 @@ from helisym.maneuver.ocp import (_CONTROL_SCALE, CONTROL_NAMES, Bias, ManeuverR
                                   rotor_state_scales, solve)
 from helisym.maneuver.reduced import _exact_terms, averaged_power, quasi_static
 
-__all__ = ["Replay", "Refinement", "RefinementError", "feedback_gain", "replay", "refine", "FEEDBACK_WEIGHTS", "REFINE_TOLERANCE",
-           "QUICK_TOLERANCES"]
+__all__ = ["Replay", "Refinement", "RefinementError", "feedback_gain", "replay", "refine", "FEEDBACK_WEIGHTS",
+           "REFINE_TOLERANCE", "QUICK_TOLERANCES"]
 
 #: The regulator's weights: the deviation that costs as much as 0.02 rad of blade pitch on each
 #: channel -- velocity 1 m/s, rates 0.1 rad/s, attitude 0.05 rad, position 3 m.
