@@ -846,8 +846,13 @@ class _Assembly:
         pw, pz, pb = (c + v for c, v in zip(post_c, post(ym, um, tm, pm, zm, bo[0])))
         r_w = pw + ca.mtimes(pb, ca.mtimes(bd, jbw))
         r_z = pz + ca.mtimes(pb, ca.mtimes(bd, jbz))
-        return ca.Function("residual_partials", [ym, um, tm, pm, zm], [r_w, r_z], ["y", "u", "t", "p", "z"],
-                           ["dr_dw", "dr_dz"])
+        outs, onames = [r_w, r_z], ["dr_dw", "dr_dz"]
+        if self.unsteady:
+            # The unsteady rows of dr/dz as factors (rotor._Blade._unsteady_rate_factors): the
+            # stations' gains K1 and d alpha_u_dot / dz (n_u N, n_z), r_z[unsteady] = -BD(K1) A.
+            a_u = ca.mtimes(block_diagonal(bo[3], self.n_u, nb, n_beta), jbz)
+            outs, onames = outs + [bo[2], a_u], onames + ["K1", "dalpha_u_dot_dz"]
+        return ca.Function("residual_partials", [ym, um, tm, pm, zm], outs, ["y", "u", "t", "p", "z"], onames)
 
     # -- the Functions ----------------------------------------------------------------------------
     def functions(self, p0):
@@ -882,20 +887,32 @@ class _Assembly:
         e_rows = ca.DM(ca.Sparsity.triplet(n, n, e_idx, e_idx), 1.0)           # keeps the explicit rows
         z_rows = ca.DM(ca.Sparsity.triplet(n, n_z, z_idx, list(range(n_z))), 1.0)
 
+        u_rows = self._unsteady_gain_scatter(partials) if self.unsteady else None
+
         def dydot_dw(yy, uu, tt, pp, yd):
             # d y_dot / d w in the state's order: the coupled rates' rows dz = -D with
-            # D = r_z[z]^-1 r_w[z], the explicit rates' rows -(r_w[e] + r_z[e] dz), as one product
+            # D = r_z[z]^-1 r_w[z], the explicit rates' rows -(r_w[e] + r_z[e] dz), as
             # -E r_w + (E r_z - Z) D (E: the explicit rows, Z: the coupled rows' places): the same
             # pattern and values (to round-off: the sums run in another order) as stacking and
             # permuting the two, without the stacking's intermediate 218 x 225 matrices (issue #13:
-            # the C's sparsity patterns and copies; validation MC11)
-            r_w, r_z = partials(yy, uu, tt, pp, yd[z_idx])
+            # the C's sparsity patterns and copies; validation MC11). Of the explicit rows only the
+            # unsteady ones depend on z, rank one per station: E r_z = -S BD(K1) A (S their
+            # places), so E r_z D = -S BD(K1) (A D), a product by the n_u N rows of A instead of
+            # the 8 n_u N of r_z[unsteady] (validation MC12).
+            r_w, r_z, *factors = partials(yy, uu, tt, pp, yd[z_idx])
             d = ca.solve(r_z[z_idx, :], r_w[z_idx, :], _LINSOL)
-            k = ca.mtimes(e_rows, r_z) - z_rows
-            acc = -ca.mtimes(e_rows, r_w)
-            # mac accumulates into its third argument's pattern: that of the sum
-            pattern = acc.sparsity().unite(ca.mtimes(k.sparsity(), d.sparsity()))
-            return ca.mac(k, d, ca.project(acc, pattern))
+            if not factors:
+                k = ca.mtimes(e_rows, r_z) - z_rows
+                acc = -ca.mtimes(e_rows, r_w)
+                # mac accumulates into its third argument's pattern: that of the sum
+                pattern = acc.sparsity().unite(ca.mtimes(k.sparsity(), d.sparsity()))
+                return ca.mac(k, d, ca.project(acc, pattern))
+            k1, a_u = factors
+            gain = ca.mtimes(u_rows, block_diagonal(k1, 8, k1.size2(), 1))      # (n, n_u N): -S BD(K1)
+            acc = -ca.mtimes(e_rows, r_w) - ca.mtimes(z_rows, d)
+            ad = ca.mtimes(a_u, d)
+            pattern = acc.sparsity().unite(ca.mtimes(gain.sparsity(), ad.sparsity()))
+            return ca.mac(gain, ad, ca.project(acc, pattern))
 
         out = ca.MX.sym("out_y_dot", n)
         jw = dydot_dw(y, u, t, p, out)
@@ -917,7 +934,7 @@ class _Assembly:
                             ["jac_y_dot_y", "jac_y_dot_u", "jac_y_dot_t"])
         f = ca.Function("f", [y2, u2, t2], [f_p_core(y2, u2, t2, ca.DM(p0))], ["y", "u", "t"], ["y_dot"], opts(jac_f))
         out_r = ca.MX.sym("out_r", n)
-        r_w, r_z = partials(y, u, t, p, zs)
+        r_w, r_z, *_ = partials(y, u, t, p, zs)
         r_ydot = ca.horzcat(r_z, e_cols)[:, perm]
         jac_r = ca.Function("jac_residual", [y, ydot, u, t, p, out_r],
                             [r_w[:, 0:n], r_ydot, r_w[:, n:n + 4], r_w[:, n + 4], r_w[:, n + 5:n + 5 + n_p]],
@@ -929,6 +946,19 @@ class _Assembly:
                                ["y", "y_dot", "u", "t", "p"], ["r"], opts(jac_r))
         self.reference = {"f_p": f_p_core, "residual": residual_core}
         return f_p, f, residual
+
+    def _unsteady_gain_scatter(self, partials) -> ca.DM:
+        """``-S`` (n, 8 n_u N): the unsteady block's rows of the state, with sign; and a check that
+        no other explicit row of ``dr/dz`` has a structural nonzero (the factored step drops them)."""
+        n = self.lay.size
+        sl = self.lay.slice("unsteady")
+        rows = list(range(sl.start, sl.stop))
+        other = sorted(set(self.e_idx.tolist()) - set(rows))
+        r_z_sp = partials.sparsity_out(1)
+        if set(r_z_sp.row()) & set(other):
+            raise RuntimeError("structured Jacobian: an explicit row other than the unsteady states depends on the "
+                               "coupled rates; the factored implicit-function step does not apply")
+        return ca.DM(ca.Sparsity.triplet(n, len(rows), list(rows), list(range(len(rows)))), -1.0)
 
     def outputs(self, p0):
         y, u, t, p, c, z_sol = self._solution

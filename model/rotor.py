@@ -511,13 +511,16 @@ def _aero_kernel_jacobian(big_r: float, sections: tuple, aero: str, local: tuple
                                  [e["alpha_u_dot"], *e["table_values"]], 1)
 
 
-def _placeholder_jacobian(name, ins, names, syms, y, local, shared, placeholders, values, n_rate):
+def _placeholder_jacobian(name, ins, names, syms, y, local, shared, placeholders, values, n_rate, extra=()):
     """Kernel outputs ``y`` and their Jacobians with respect to the local and shared inputs.
 
     ``y`` depends on the inputs directly and through ``placeholders`` (the first ``n_rate`` of
     them, ``alpha_u_dot``, enter linearly; the others are the airfoil-table arguments):
     ``dy/dx = dy/dx|_p + dy/dp dp/dx``, the first term in reverse mode (no table derivatives), the
     second with one derivative per placeholder, then the placeholders substituted.
+
+    ``extra``: ``(name, expression)`` pairs returned after the Jacobians; the name ``"y1"`` is
+    ``dy / d alpha_u_dot`` (the first placeholder's column of ``dy/dp``) and needs no expression.
     """
     x_loc = ca.vertcat(*[syms[n] for n in local])
     x_sh = ca.vertcat(*[syms[n] for n in shared])
@@ -527,8 +530,9 @@ def _placeholder_jacobian(name, ins, names, syms, y, local, shared, placeholders
     dy_dp = ca.horzcat(ca.jacobian(y, p[:n_rate], rev), ca.jacobian(y, p[n_rate:], {"allow_reverse": False}))
     jl = ca.jacobian(y, x_loc, rev) + ca.mtimes(dy_dp, ca.jacobian(pv, x_loc))
     js = ca.jacobian(y, x_sh, rev) + ca.mtimes(dy_dp, ca.jacobian(pv, x_sh))
-    outs = ca.substitute([y, jl, js.T], placeholders, values)
-    return ca.Function(name, ins, ca.cse(outs), names, ["y", "J_loc", "J_sh_T"])
+    more = [dy_dp[:, 0] if ex is None else ex for _, ex in extra]
+    outs = ca.substitute([y, jl, js.T] + more, placeholders, values)
+    return ca.Function(name, ins, ca.cse(outs), names, ["y", "J_loc", "J_sh_T"] + [n for n, _ in extra])
 
 
 def _unsteady_expressions(big_r: float, sections: tuple) -> dict:
@@ -591,11 +595,14 @@ def _unsteady_kernel(big_r: float, sections: tuple, sensitivities: bool) -> ca.F
 
 @lru_cache(maxsize=None)
 def _unsteady_kernel_jacobian(big_r: float, sections: tuple, local: tuple, shared: tuple) -> ca.Function:
-    """``y = K`` of :func:`_unsteady_kernel` and its Jacobians (:func:`_kernel_jacobian` layout)."""
+    """``y = K`` of :func:`_unsteady_kernel` and its Jacobians (:func:`_kernel_jacobian` layout),
+    and the factors of their rate part: ``K1 = dK / d alpha_u_dot`` (8) and ``g`` (:func:`_kinematics`;
+    ``K`` depends on the acceleration-level rates only through ``alpha_u_dot``, affinely)."""
     e = _unsteady_expressions(big_r, sections)
     syms = dict(zip(e["names"], e["ins"]))
     return _placeholder_jacobian(f"unsteady_station_{'_'.join(sections)}_jac", e["ins"], e["names"], syms, e["K"],
-                                 local, shared, [e["ad"], *e["table_args"]], [e["alpha_u_dot"], *e["table_values"]], 1)
+                                 local, shared, [e["ad"], *e["table_args"]], [e["alpha_u_dot"], *e["table_values"]], 1,
+                                 extra=(("K1", None), ("g", e["g"])))
 
 
 #: Inputs of :func:`ln_offset_kernel` (the station kinematics without any rate input).
@@ -963,7 +970,10 @@ class _Blade:
                 res = self.point_jac.map(n, "serial")(**pre_mx["P"]["local"], **pre_mx["P"]["shared"],
                                                        d=self.pk.data)
             else:
-                res = kj[key](pre_mx[key]["shared"], pre_mx[key]["local"], ["y", "J_loc", "J_sh_T"])
+                res = kj[key](pre_mx[key]["shared"], pre_mx[key]["local"],
+                              ["y", "J_loc", "J_sh_T"] + (["K1", "g"] if key == "U" else []))
+                if key == "U":
+                    factors = self._unsteady_rate_factors(pre_mx, res["K1"], res["g"], sizes)
             k_out = res["y"].size1()
             k_loc = res["J_loc"].size2() // n
             yvals.append(ca.vec(res["y"]))
@@ -975,8 +985,28 @@ class _Blade:
         jac = pj[0]
         for (bd, vs, jxl, jxs), jby in zip(parts, pj[1:]):
             jac = jac + ca.mtimes(ca.mtimes(jby, bd), jxl) + ca.mtimes(ca.mtimes(jby, vs), jxs)
-        return ca.Function(name, [mx[k] for k in _BLADE_INPUTS],
-                           [ca.vertcat(*[b_val[k] for k in AFFINE_OUTPUTS]), jac], list(_BLADE_INPUTS), ["B", "dB"])
+        outs, onames = [ca.vertcat(*[b_val[k] for k in AFFINE_OUTPUTS]), jac], ["B", "dB"]
+        if self.unsteady:
+            outs, onames = outs + list(factors), onames + ["K1", "dalpha_u_dot"]
+        return ca.Function(name, [mx[k] for k in _BLADE_INPUTS], outs, list(_BLADE_INPUTS), onames)
+
+    def _unsteady_rate_factors(self, pre: dict, k1, g, sizes: dict):
+        """The rate part of the unsteady rows of ``dB`` as factors (MX): ``K1`` (8, n_u), the
+        stations' ``dK / d alpha_u_dot``, and ``d alpha_u_dot / d beta`` (n_u, n_beta), nonzero in
+        the acceleration-level rate inputs' columns only. Their product, per station the outer
+        product ``-K1_s (d alpha_u_dot_s / d beta)``, is the rate columns of the ``x_u_res`` rows of
+        ``dB`` (rank one per station): the assembly's implicit-function step multiplies by the
+        narrow factor instead of the 8 n_u rows (issue #13)."""
+        m, n_u = self.m, self.n_u
+        gq_u = pre["gq"]["U"]
+        # alpha_u_dot per station against [q_ddot; zeta] (zeta = P [V_dot; omega_dot] + const), as
+        # in _rate_jacobian, then against [q_ddot; V_dot; omega_dot]
+        gzu = ca.vertcat(self.proj_u.columns(gq_u, g[0, :], g[1, :], g[2, :], ca.DM.zeros(1, n_u)), g[3:9, :])
+        s_rates = ca.mtimes(gzu.T, ca.diagcat(ca.DM.eye(m), pre["fr"]["P"]))          # (n_u, M + 6)
+        cols = {"q_ddot": s_rates[:, 0:m], "acc_b": s_rates[:, m:m + 3], "omega_dot_b": s_rates[:, m + 3:m + 6],
+                "lam_u_dot": ca.diag(g[9, :])}
+        blocks = [cols[k] if k in cols else ca.MX(n_u, sizes.get(k, 1)) for k in _BLADE_INPUTS]
+        return k1, ca.horzcat(*blocks)
 
     @staticmethod
     def _unstack(key, yvec, outs, n):

@@ -94,6 +94,33 @@ def test_blade_jacobian_equals_plain_ad(small):
     assert np.max(np.abs(j - j_ref) / scale) < 1e-12
 
 
+def test_blade_jacobian_factors_reproduce_its_unsteady_rate_columns(small):
+    # The unsteady rows of dB depend on the acceleration-level rates through alpha_u_dot only (rank
+    # one per station): -K1_s (d alpha_u_dot_s / d beta) equals those rows' rate columns, and the
+    # factor vanishes off the rate columns. The assembly's implicit-function step uses the factors.
+    bf = small.blade_functions
+    b = bf.jacobian
+    if small.config.aero != "unsteady":
+        assert b.n_out() == 2
+        return
+    rng = np.random.default_rng(5)
+    args = [0.05 * rng.normal(size=b.sparsity_in(n).shape) for n in b.name_in()]
+    for n, v in (("Omega", 27.0), ("rho", 1.05), ("a_sound", 334.0), ("vel_b", np.array([[60.0], [1.0], [2.0]]))):
+        args[b.name_in().index(n)] = v
+    _, db, k1, da = (np.array(ca.densify(v)) for v in b(*args))
+    sizes = [b.sparsity_in(i).numel() for i in range(b.n_in())]
+    start = dict(zip(b.name_in(), np.cumsum([0] + sizes)))
+    rate_cols = np.concatenate([np.arange(start[k], start[k] + b.sparsity_in(k).numel()) for k in rotor.RATE_INPUTS])
+    n_u = k1.shape[1]
+    x_rows = np.arange(db.shape[0] - 8 * n_u, db.shape[0])
+    factored = -np.vstack([np.outer(k1[:, s], da[s, :]) for s in range(n_u)])
+    ref = db[np.ix_(x_rows, rate_cols)]
+    assert np.max(np.abs(ref)) > 0
+    assert np.max(np.abs(factored[:, rate_cols] - ref)) <= 1e-12 * np.max(np.abs(ref))
+    others = np.setdiff1d(np.arange(db.shape[1]), rate_cols)
+    assert not np.any(da[:, others])
+
+
 def test_f_and_residual_jacobians_equal_plain_ad(small):
     n = small.n_states
     y, u, t = ca.MX.sym("y", n), ca.MX.sym("u", 4), ca.MX.sym("t")
