@@ -380,6 +380,69 @@ class ModalProjection:
             return rem
         return (self._g_lin(q) if glq is None else glq) + rem
 
+    def rate_derivatives(self, nodes: dict, qdd) -> dict:
+        """The variable columns of the Jacobian of the axial rows (nodal form, MX or SX): ``ud_q``
+        = ``d u_dot / d q`` and ``udd_q`` = ``d u_ddot / d q``, (M, n) with column s for station s.
+
+        With :meth:`gq`'s ``D``, the rest of the axial rows' Jacobian is ``d u / d q = d u_dot / d
+        q_dot = d u_ddot / d q_ddot = -D^T`` and ``d u_ddot / d q_dot = 2 d u_dot / d q``. From
+        ``u = sum_k L_k rho(s_k)``, ``rho(s) = sqrt(1 - s) - 1`` (its derivatives ``r1 = eta' -
+        1/2``, ``r2 = eta''``, ``r3 = eta'''``, :func:`axial_eta`), ``s = a^2 + b^2`` of the node
+        slopes ``a = V'_k q``, ``b = W'_k q``:
+
+            u_dot  = sum_k L_k r1 s_dot,                    s_dot = 2 (a a_dot + b b_dot),
+            u_ddot = sum_k L_k (r2 s_dot^2 + r1 s_ddot),    s_ddot = 2 (a_dot^2 + b_dot^2 + a a_ddot + b b_ddot),
+
+        so ``d u_dot / d q = sum_k L_k (alpha_k V'_k + beta_k W'_k)`` with ``alpha = 2 (a r2 s_dot +
+        a_dot r1)`` and, for ``u_ddot``, ``alpha = 2 a (r3 s_dot^2 + r2 s_ddot) + 4 r2 s_dot a_dot +
+        2 r1 a_ddot`` (``beta`` the same in ``b``). The node matrices ``V'^T diag(alpha) + W'^T
+        diag(beta)`` (M, K) are stored in ``nodes`` and shared by the projections on the same nodes
+        (:meth:`same_nodes`); per projection one product by its weights. These are the exact
+        derivatives of :meth:`rates` and :meth:`accelerations` (issue #13: the blade Jacobian's
+        kernel inputs without AD through the node sums; validation MC13).
+        """
+        if not self.nodal:
+            raise ValueError("rate_derivatives: only for the nodal foreshortening")
+        if "n_ud" not in nodes:
+            a, b, ad, bd, s = nodes["a"], nodes["b"], nodes["ad"], nodes["bd"], nodes["s"]
+            add, bdd = self._node_slopes(qdd)
+            r1, r2, r3 = nodes["eta1"] - 0.5, nodes["eta2"], axial_eta(s, 3)
+            sd = 2.0 * (a * ad + b * bd)
+            sdd = 2.0 * (ad ** 2 + bd ** 2 + a * add + b * bdd)
+
+            def rows(al, be):
+                return ca.mtimes(self.node_vp.T, ca.diag(al)) + ca.mtimes(self.node_wp.T, ca.diag(be))
+
+            nodes["n_ud"] = rows(2.0 * (a * r2 * sd + ad * r1), 2.0 * (b * r2 * sd + bd * r1))
+            c3 = r3 * sd ** 2 + r2 * sdd
+            nodes["n_udd"] = rows(2.0 * a * c3 + 4.0 * r2 * sd * ad + 2.0 * r1 * add,
+                                  2.0 * b * c3 + 4.0 * r2 * sd * bd + 2.0 * r1 * bdd)
+        return {"ud_q": ca.mtimes(nodes["n_ud"], self.node_w_t), "udd_q": ca.mtimes(nodes["n_udd"], self.node_w_t)}
+
+    def load_hessian(self, nodes: dict, lu):
+        """``d (-D lu) / d q`` (M, M) for station loads ``lu`` (n, 1) held fixed (nodal form, MX or
+        SX): the part of the modal loads' Jacobian that the axial loads contribute through ``D`` (the
+        foreshortening's curvature in ``q``).
+
+        ``-D lu = -sum_k lambda_k c_k (V'_k^T a_k + W'_k^T b_k)`` with ``lambda = L^T lu`` (the loads
+        carried to the nodes by the weights) and ``c = 1 / sqrt(1 - s) = 1 - 2 eta'``, so with
+        ``c' = -2 eta''`` the Jacobian is ``-[V'; W']^T [[diag(lambda (c + 2 c' a^2)), diag(2 lambda
+        c' a b)], [diag(2 lambda c' a b), diag(lambda (c + 2 c' b^2))]] [V'; W']`` (symmetric): the
+        exact derivative of :meth:`project`'s first term without AD through the node sums (issue
+        #13; validation MC13).
+        """
+        if not self.nodal:
+            raise ValueError("load_hessian: only for the nodal foreshortening")
+        a, b = nodes["a"], nodes["b"]
+        lam = ca.mtimes(self.node_w_t, lu)                                      # (K, 1)
+        c = 1.0 - 2.0 * nodes["eta1"]
+        c1 = -2.0 * nodes["eta2"]
+        ab = 2.0 * lam * c1 * a * b
+        vp, wp = self.node_vp, self.node_wp
+        hv = ca.mtimes(vp.T, ca.mtimes(ca.diag(lam * (c + 2.0 * c1 * a ** 2)), vp) + ca.mtimes(ca.diag(ab), wp))
+        hw = ca.mtimes(wp.T, ca.mtimes(ca.diag(ab), vp) + ca.mtimes(ca.diag(lam * (c + 2.0 * c1 * b ** 2)), wp))
+        return -(hv + hw)
+
     def _rest(self, q):
         return ca.reshape(ca.mtimes(self.sh5, q), 5, self.n)
 
@@ -965,7 +1028,10 @@ def axial_eta(s, derivative: int = 0):
         return e1(t) + e2c * d
     if derivative == 2:
         return e2(t)
-    raise ValueError(f"derivative must be 0, 1 or 2, got {derivative}")
+    if derivative == 3:
+        # d/ds of e2(min(s, s_max)): zero on the Taylor continuation
+        return -0.375 / (1.0 - t) ** 2.5 * (s < sc)
+    raise ValueError(f"derivative must be 0, 1, 2 or 3, got {derivative}")
 
 
 #: Largest ``s = v'^2 + w'^2`` of the exact foreshortening rate (slope 60 deg), :func:`axial_eta`.

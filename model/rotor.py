@@ -645,13 +645,16 @@ def ln_offset_kernel(big_r: float, sections: tuple) -> ca.Function:
                        [ca.cse(offset)], list(LN_OFFSET_INPUTS) + ["d"], ["offset"])
 
 
-def jacobian_split(name: str, ins, exprs, wrts):
+def jacobian_split(name: str, ins, exprs, wrts, substitute=None):
     """Jacobians ``d expr / d wrt`` (SX) as MX-callable pieces: ``J = C + F(ins)`` with ``C`` the
     constant nonzeros (a sparse DM) and ``F`` a Function computing only the others.
 
     Structural Jacobians of glue code are largely constant (mode shapes, interpolation weights,
     identities); kept as data instead of instructions they cost neither run time nor code size.
     Returns ``(F, [C...])``: ``F(ins) -> [J_var...]`` with the variable nonzeros only.
+    ``substitute``: ``(symbols, expressions)`` replaced in the variable nonzeros after the
+    differentiation (symbols standing for intermediate quantities whose derivatives the caller
+    adds itself).
     """
     var_outs, consts = [], []
     for ex, wrt in zip(exprs, wrts):
@@ -668,6 +671,8 @@ def jacobian_split(name: str, ins, exprs, wrts):
         # Nonzeros of a triplet pattern are ordered column-major: sort accordingly.
         order = sorted(range(len(keep_v)), key=lambda i: (keep_v[i][1], keep_v[i][0]))
         var_outs.append(ca.SX(sp_v, ca.vertcat(*[keep_v[i][2] for i in order])) if keep_v else ca.SX(*shape))
+    if substitute is not None:
+        var_outs = ca.substitute(var_outs, [substitute[0]], [substitute[1]])
     return ca.Function(name, ins, ca.cse(var_outs)), consts
 
 
@@ -729,6 +734,18 @@ class _StationSet:
 # ------------------------------------------------------------------------------------------------
 # The blade: MX graph over mapped kernels
 # ------------------------------------------------------------------------------------------------
+
+#: Kernel inputs whose first row is the axial displacement ``u`` or its rates (the rows that the
+#: blade Jacobian differentiates in closed form, :meth:`_Blade._axial_jacobian`).
+_AXIAL_ROWS = ("xi", "xi_dot", "xi_ddot")
+#: Rows per station of the kernels' local inputs that are not blade inputs.
+_LOCAL_ROWS = {"xi": 6, "xi_dot": 6, "xi_ddot": 6, "kappa": 3, "lam": 1, "lam_dot": 1, "x": 8}
+
+
+def _without_axial(v):
+    """``v`` (6, n) with its first (axial) row zero."""
+    return ca.vertcat(type(v).zeros(1, v.size2()), v[1:, :])
+
 
 _BLADE_INPUTS = ("q", "q_dot", "q_ddot", "x_u", "x_u_dot", "psi", "Omega", "theta", "theta_dot", "vel_b", "omega_b",
                  "acc_b", "omega_dot_b", "g_b", "lam", "lam_dot", "lam_u", "lam_u_dot", "rho", "a_sound")
@@ -837,10 +854,11 @@ class _Blade:
         # the foreshortening remainder's node quantities once per blade, for every projection
         # with the same nodes (the beam points' and the stations' integrate over the same nodes)
         nodes = pp.node_terms(q, qd)
-        share = lambda proj: nodes if pp.same_nodes(proj) else None  # noqa: E731
-        ex = {"P": pp.expand(q, qd, qdd, nodes), "A": pa.expand(q, qd, qdd, share(pa))}
+        share = lambda proj: nodes if pp.same_nodes(proj) else proj.node_terms(q, qd)  # noqa: E731
+        node_of = {"P": nodes, "A": share(pa)}
+        ex = {"P": pp.expand(q, qd, qdd, nodes), "A": pa.expand(q, qd, qdd, node_of["A"])}
         gq = {"P": ex["P"]["gq"], "A": ex["A"]["gq"]}
-        out = {"fr": fr, "gq": gq}
+        out = {"fr": fr, "gq": gq, "nodes": node_of}
         out["P"] = {"local": {k: ex["P"][k] for k in ("xi", "xi_dot", "xi_ddot", "kappa")},
                     "shared": {"theta": a["theta"], "v0": fr["v0"], "w": fr["w"], "a0": fr["a0"],
                                "alpha": fr["alpha"]}}
@@ -853,7 +871,8 @@ class _Blade:
             x_mat = ca.reshape(a["x_u"], 8, n_u)
             local["x"] = ca.mtimes(x_mat, self.interp_t)                   # spline to the aero stations
             pu = self.proj_u
-            ex["U"] = pu.expand(q, qd, qdd, share(pu))
+            node_of["U"] = share(pu)
+            ex["U"] = pu.expand(q, qd, qdd, node_of["U"])
             gq["U"] = ex["U"]["gq"]
             out["U"] = {"local": {"xi": ex["U"]["xi"], "xi_dot": ex["U"]["xi_dot"],
                                   "xi_ddot": ex["U"]["xi_ddot"], "lam": a["lam_u"].T,
@@ -939,9 +958,13 @@ class _Blade:
         sx = {k: ca.SX.sym(k, sizes.get(k, 1)) for k in _BLADE_INPUTS}
         beta = ca.vertcat(*[ca.vec(sx[k]) for k in _BLADE_INPUTS])
         pre = self.pre(sx, affine=False)
+        # The axial rows (u, u_dot, u_ddot) of the nodal projections' kernel inputs are
+        # differentiated in closed form (_axial_jacobian), the rest by AD
+        structured = {key for key, *_ in fams if self._projection(key).nodal}
         xs = []
         for key, loc, sh, _ in fams:
-            xs += [ca.vec(ca.vertcat(*[pre[key]["local"][n] for n in loc])),
+            xs += [ca.vec(ca.vertcat(*[_without_axial(pre[key]["local"][n]) if key in structured and n in _AXIAL_ROWS
+                                       else pre[key]["local"][n] for n in loc])),
                    ca.vertcat(*[pre[key]["shared"][n] for n in sh])]
         pre_jac, pre_c = jacobian_split(f"{name}_pre_jacobian", [beta], xs, [beta] * len(xs))
         # Kernel outputs as symbols (the outputs that do not enter B as dummies).
@@ -951,15 +974,24 @@ class _Blade:
         for key, _, _, outs in fams:
             ysym[key] = {o: ca.SX.sym(f"{key}_{o}", kern_sizes[o], n_of[key]) for o in outs}
             yvec.append(ca.vec(ca.vertcat(*[ysym[key][o] for o in outs])))
-        out = self.post(sx, pre, ysym, affine=False)
+        # The modal loads' dependence on q through D (-D l_u, the axial loads) is left to the closed
+        # form (ModalProjection.load_hessian): AD sees D as a symbol, substituted afterwards
+        post_keys = [key for key in ("P", "A") if key in structured]
+        d_sym = {key: ca.SX.sym(f"D_{key}", *pre["gq"][key].shape) for key in post_keys}
+        out = self.post(sx, dict(pre, gq={**pre["gq"], **d_sym}), ysym, affine=False)
         b_vec = ca.vertcat(*[out[k] for k in AFFINE_OUTPUTS])
+        subst = (ca.vertcat(*[ca.vec(d_sym[key]) for key in post_keys]),
+                 ca.vertcat(*[ca.vec(pre["gq"][key]) for key in post_keys])) if post_keys else None
         post_jac, post_c = jacobian_split(f"{name}_post_jacobian", [beta] + yvec, [b_vec] * (1 + len(yvec)),
-                                          [beta] + yvec)
+                                          [beta] + yvec, substitute=subst)
         # The MX graph.
         mx = {k: ca.MX.sym(k, sizes.get(k, 1)) for k in _BLADE_INPUTS}
         beta_mx = ca.vertcat(*[ca.vec(mx[k]) for k in _BLADE_INPUTS])
         pre_mx = self.pre(mx, affine=False)
         jx_mx = [c + v for c, v in zip(pre_c, pre_jac(beta_mx))]
+        for i, (key, loc, _, _) in enumerate(fams):
+            if key in structured:
+                jx_mx[2 * i] = jx_mx[2 * i] + self._axial_jacobian(key, loc, pre_mx, mx["q_ddot"], sizes)
         kj = {"P": self.point_jac, "A": self.aero_jac}
         if self.unsteady:
             kj["U"] = self.unst_jac
@@ -980,15 +1012,48 @@ class _Blade:
             parts.append((block_diagonal(res["J_loc"], k_out, n, k_loc), res["J_sh_T"].T, jx_mx[2 * i],
                           jx_mx[2 * i + 1]))
         pj = [c + v for c, v in zip(post_c, post_jac(beta_mx, *yvals))]
-        b_val = self.post(mx, pre_mx, {key: self._unstack(key, yvals[i], fams[i][3], n_of[key])
-                                       for i, (key, *_r) in enumerate(fams)}, affine=False)
+        k_out = {key: self._unstack(key, yvals[i], fams[i][3], n_of[key]) for i, (key, *_r) in enumerate(fams)}
+        b_val = self.post(mx, pre_mx, k_out, affine=False)
         jac = pj[0]
+        if post_keys:
+            axial = {"P": k_out["P"]["l9"][0, :], "A": k_out["A"]["L"][0, :] * self.weight.T}  # as in post()
+            hess = sum(self._projection(key).load_hessian(pre_mx["nodes"][key], axial[key].T) for key in post_keys)
+            m, n_b, n_beta = self.m, b_vec.size1(), beta.size1()
+            q0 = int(np.cumsum([0] + [sizes.get(k, 1) for k in _BLADE_INPUTS])[_BLADE_INPUTS.index("q")])
+            rows = ca.DM(ca.Sparsity.triplet(n_b, m, list(range(m)), list(range(m))), 1.0)      # the residual rows
+            cols = ca.DM(ca.Sparsity.triplet(m, n_beta, list(range(m)), list(range(q0, q0 + m))), 1.0)  # q
+            jac = jac + ca.mtimes(rows, ca.mtimes(hess, cols))
         for (bd, vs, jxl, jxs), jby in zip(parts, pj[1:]):
             jac = jac + ca.mtimes(ca.mtimes(jby, bd), jxl) + ca.mtimes(ca.mtimes(jby, vs), jxs)
         outs, onames = [ca.vertcat(*[b_val[k] for k in AFFINE_OUTPUTS]), jac], ["B", "dB"]
         if self.unsteady:
             outs, onames = outs + list(factors), onames + ["K1", "dalpha_u_dot"]
         return ca.Function(name, [mx[k] for k in _BLADE_INPUTS], outs, list(_BLADE_INPUTS), onames)
+
+    def _projection(self, key: str):
+        return {"P": self.pk.projection, "A": self.proj_a, "U": getattr(self, "proj_u", None)}[key]
+
+    def _axial_jacobian(self, key: str, loc: tuple, pre: dict, qdd, sizes: dict):
+        """The axial rows of ``d vec(X_loc) / d beta`` of family ``key`` (MX, sparse): the
+        derivatives of ``u, u_dot, u_ddot`` at each station with respect to ``q, q_dot, q_ddot``
+        (:meth:`helisym.model.blade_dynamics.ModalProjection.rate_derivatives`); zero elsewhere."""
+        proj = self._projection(key)
+        m, n = proj.m, proj.n
+        rd = proj.rate_derivatives(pre["nodes"][key], qdd)
+        src = ca.vertcat(ca.vec(-pre["gq"][key]), ca.vec(rd["ud_q"]), ca.vec(rd["udd_q"]), ca.vec(2.0 * rd["ud_q"]))
+        off = dict(zip(loc, np.cumsum([0] + [_LOCAL_ROWS[name] for name in loc]).tolist()))
+        k_loc = sum(_LOCAL_ROWS[name] for name in loc)
+        start = dict(zip(_BLADE_INPUTS, np.cumsum([0] + [sizes.get(b, 1) for b in _BLADE_INPUTS]).tolist()))
+        # (row in the station's block, beta column start, source block): -D^T = -gq^T (block 0),
+        # d u_dot / d q (1), d u_ddot / d q (2), d u_ddot / d q_dot = 2 d u_dot / d q (3)
+        entries = [("xi", "q", 0), ("xi_dot", "q", 1), ("xi_dot", "q_dot", 0),
+                   ("xi_ddot", "q", 2), ("xi_ddot", "q_dot", 3), ("xi_ddot", "q_ddot", 0)]
+        trip = [(s * k_loc + off[r], start[c] + j, blk * m * n + j + m * s)
+                for r, c, blk in entries if r in off for s in range(n) for j in range(m)]
+        trip.sort(key=lambda t: (t[1], t[0]))                      # column-major nonzero order
+        n_beta = start[_BLADE_INPUTS[-1]] + sizes.get(_BLADE_INPUTS[-1], 1)
+        sp = ca.Sparsity.triplet(k_loc * n, n_beta, [t[0] for t in trip], [t[1] for t in trip])
+        return ca.MX(sp, src[[t[2] for t in trip]])
 
     def _unsteady_rate_factors(self, pre: dict, k1, g, sizes: dict):
         """The rate part of the unsteady rows of ``dB`` as factors (MX): ``K1`` (8, n_u), the

@@ -9,7 +9,9 @@
 - :func:`block_diagonal` keeps the structural zeros of blocks that share a sparsity (the point
   inertia's 12 of 36), with the dense construction's values.
 - the nodal foreshortening (:class:`ModalProjection`'s quadratic part from the remainder's node
-  rule) equals the form with the matrices ``G`` to round-off, and an inexact rule is refused.
+  rule) equals the form with the matrices ``G`` to round-off, and an inexact rule is refused;
+- the closed-form derivatives of the axial rows (``ModalProjection.rate_derivatives``, used by the
+  blade Jacobian) equal AD of them.
 """
 from __future__ import annotations
 
@@ -164,6 +166,44 @@ def test_nodal_foreshortening_equals_the_matrix_form(parts, which, size):
         scale = max(np.max(np.abs(matrix[k])), 1e-300)
         assert np.max(np.abs(nodal[k] - matrix[k])) <= 1e-13 * scale, k
     assert ModalProjection(*args).nodal and not ModalProjection(*args, nodal=False).nodal
+
+
+@pytest.mark.parametrize("which", [2, 3])
+@pytest.mark.parametrize("size", [0.05, 2.0, 6.0])
+def test_axial_rate_derivatives_equal_ad(parts, which, size):
+    """``ModalProjection.rate_derivatives`` (the blade Jacobian's closed-form axial rows) equals AD
+    of ``rates`` and ``accelerations``: ``d u_dot / d q`` and ``d u_ddot / d q`` (third derivatives
+    of the exact foreshortening), and the identities ``d u_ddot / d q_dot = 2 d u_dot / d q``,
+    ``d u / d q = -D^T``; ``load_hessian`` equals AD of ``-D l_u`` in ``q``; to 1e-13 of each
+    matrix's largest entry, in the three regimes of the nodal test above (the beam points and the
+    aerodynamic stations)."""
+    proj = parts[which]
+    rng = np.random.default_rng(12)
+    m = proj.m
+    q, qd, qdd = (ca.SX.sym(n, m) for n in ("q", "qd", "qdd"))
+    nodes = proj.node_terms(q, qd)
+    ex = proj.expand(q, qd, qdd, nodes)
+    rd = proj.rate_derivatives(nodes, qdd)
+    ud, udd, u = ex["xi_dot"][0, :], ex["xi_ddot"][0, :], ex["xi"][0, :]
+    pairs = [(rd["ud_q"], ca.jacobian(ca.vec(ud), q).T), (rd["udd_q"], ca.jacobian(ca.vec(udd), q).T),
+             (2.0 * rd["ud_q"], ca.jacobian(ca.vec(udd), qd).T), (-ex["gq"], ca.jacobian(ca.vec(u), q).T),
+             (-ex["gq"], ca.jacobian(ca.vec(ud), qd).T), (-ex["gq"], ca.jacobian(ca.vec(udd), qdd).T)]
+    lu = ca.SX.sym("lu", proj.n)            # axial loads held fixed: the modal loads' curvature term
+    pairs.append((proj.load_hessian(nodes, lu), ca.jacobian(-ca.mtimes(ex["gq"], lu), q)))
+    fn = ca.Function("pairs", [q, qd, qdd, lu], [v for p in pairs for v in p])
+    vals = [np.array(ca.densify(v)) for v in fn(size * rng.normal(size=m), rng.normal(size=m), rng.normal(size=m),
+                                                 rng.normal(size=proj.n))]
+    for k in range(0, len(vals), 2):
+        scale = np.max(np.abs(vals[k + 1]))
+        assert scale > 0
+        assert np.max(np.abs(vals[k] - vals[k + 1])) <= 1e-13 * scale, k // 2
+    pts = parts[1]
+    shapes = np.stack([pts.W, pts.Wp, pts.Wpp, pts.V, pts.Vp, pts.Vpp, pts.F, pts.Fp])
+    quadratic = ModalProjection(shapes, pts.G, None)    # the quadratic foreshortening: left to AD
+    with pytest.raises(ValueError, match="nodal"):
+        quadratic.rate_derivatives({}, qdd)
+    with pytest.raises(ValueError, match="nodal"):
+        quadratic.load_hessian({}, lu)
 
 
 def test_nodal_form_refuses_an_inexact_node_rule(parts):

@@ -78,6 +78,18 @@ def test_structured_affine_split_equals_plain_ad(small):
 
 
 def test_blade_jacobian_equals_plain_ad(small):
+    _check_blade_jacobian(small)
+
+
+def test_blade_jacobian_of_the_quadratic_foreshortening_equals_plain_ad():
+    # the closed-form axial derivatives apply to the nodal (exact) foreshortening; the quadratic
+    # one keeps AD of the kernel inputs and outputs
+    model = build_model(aero="unsteady", n_modes=3, n_aero_stations=10, n_unsteady_stations=3,
+                        foreshortening="quadratic")
+    _check_blade_jacobian(model)
+
+
+def _check_blade_jacobian(small):
     bf = small.blade_functions
     b = bf.blade
     syms = [ca.MX.sym(n, b.sparsity_in(n)) for n in b.name_in()]
