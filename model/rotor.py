@@ -285,12 +285,24 @@ _KIN_SIZES = {"xi": 6, "xi_dot": 6, "xi_ddot": 6, "v0": 3, "w": 3, "v0_dot": 3, 
 N_RATE_SENS = 10
 
 
-def _kinematics(big_r: float, syms: dict, r, tw):
+def _flow_angles(u_t, u_p) -> dict:
+    """Section speed, full-circle angle of attack and the unsteady model's ``alpha_u`` from the
+    tangential and normal velocities (module docstring)."""
+    return {"speed": ca.sqrt(u_t**2 + u_p**2 + 1e-6), "alpha": ca.atan2(u_p, u_t),
+            "alpha_u": ca.atan2(u_p, smooth_abs(u_t, 1e-3))}
+
+
+def _kinematics(big_r: float, syms: dict, r, tw, cut: bool = False):
     """Angle of attack, speed and section frame at one station (rotating frame; module docstring).
 
     ``alpha_u_dot`` is the exact rate of ``alpha_u`` along the motion (directional derivative of
     every dependency along its rate input); ``g`` its sensitivity to the acceleration-level rates
     (rows as :data:`N_RATE_SENS`): ``alpha_u_dot`` is affine in them.
+
+    ``cut``: the station's loads depend on most inputs through four scalars, ``z = [u_t, u_p,
+    pitch_rate, alpha_u_dot]``; the returned flow quantities are then functions of symbols ``z``
+    (``"cut": (z, their expressions)``), so that a kernel's Jacobian can go through them
+    (:func:`_placeholder_jacobian`). The section frame and position stay expressions.
     """
     xi, xid, xidd = syms["xi"], syms["xi_dot"], syms["xi_ddot"]
     rho_r, c_sec = local_pose(xi, r, syms["theta"] + tw)
@@ -300,9 +312,8 @@ def _kinematics(big_r: float, syms: dict, r, tw):
     v_air = ca.vertcat(0, 0, -(syms["lam"] * syms["Omega"] * big_r))
     w_s = ca.mtimes(c_sec.T, v_air - v_pt)                     # air velocity in section axes
     u_t, u_p = -w_s[1], w_s[2]
-    speed = ca.sqrt(u_t**2 + u_p**2 + 1e-6)
-    alpha = ca.atan2(u_p, u_t)
-    alpha_u = ca.atan2(u_p, smooth_abs(u_t, 1e-3))
+    flow = _flow_angles(u_t, u_p)
+    speed, alpha, alpha_u = flow["speed"], flow["alpha"], flow["alpha_u"]
     deps = ca.vertcat(xi, rho_dot, syms["theta"], syms["v0"], syms["w"], syms["lam"])
     rates = ca.vertcat(xid, xidd[0:3], syms["theta_dot"], syms["v0_dot"], syms["w_dot"], syms["lam_dot"])
     alpha_u_dot = ca.jtimes(alpha_u, deps, rates)
@@ -311,8 +322,13 @@ def _kinematics(big_r: float, syms: dict, r, tw):
     # the section's angular velocity, frame rotation plus the rate of C (elastic motion, pitch).
     c_dot = ca.jtimes(c_sec, ca.vertcat(xi, syms["theta"]), ca.vertcat(xid, syms["theta_dot"]))
     omega_sec = ca.mtimes(c_sec.T, syms["w"])[0] + ca.mtimes(c_sec.T, c_dot)[2, 1]
-    return {"rho": rho_r, "C": c_sec, "speed": speed, "alpha": alpha, "alpha_u": alpha_u,
-            "alpha_u_dot": alpha_u_dot, "g": g, "u_t": u_t, "u_p": u_p, "pitch_rate": omega_sec}
+    out = {"rho": rho_r, "C": c_sec, "speed": speed, "alpha": alpha, "alpha_u": alpha_u,
+           "alpha_u_dot": alpha_u_dot, "g": g, "u_t": u_t, "u_p": u_p, "pitch_rate": omega_sec}
+    if cut:
+        z = ca.SX.sym("z_flow", 4)
+        out.update(_flow_angles(z[0], z[1]), u_t=z[0], u_p=z[1], pitch_rate=z[2], alpha_u_dot=z[3],
+                   cut=(z, ca.vertcat(u_t, u_p, omega_sec, alpha_u_dot)))
+    return out
 
 
 def _d_alpha_dot(expr, ad):
@@ -332,13 +348,14 @@ def _section_function(sec: str) -> ca.Function:
     return _ua.build_section_function(sec, rate_input="q", lift_slope="table_normal")
 
 
-def _aero_expressions(big_r: float, sections: tuple, aero: str, dcd: float = 0.0) -> dict:
+def _aero_expressions(big_r: float, sections: tuple, aero: str, dcd: float = 0.0, cut: bool = False) -> dict:
     """Symbols and expressions of one blade-element station (see :func:`_aero_kernel`).
 
     The airfoil tables are called on placeholder arguments ``alpha_T``, ``mach_T`` (equal to the
     station's ``alpha`` and ``mach``, substituted by the users of these expressions): derivatives
     then go through the tables once per placeholder instead of once per AD sweep. ``dcd`` is the
     rotor's section drag increment over the tables (``MainRotor.drag_increment``, GenHel's DCDMR).
+    ``cut``: the flow quantities as symbols (:func:`_kinematics`; ``"cut"`` in the result).
     """
     syms = _kin_symbols()
     unsteady = aero == "unsteady"
@@ -346,7 +363,7 @@ def _aero_expressions(big_r: float, sections: tuple, aero: str, dcd: float = 0.0
     rho, a_snd = ca.SX.sym("rho"), ca.SX.sym("a_sound")
     d = ca.SX.sym("d", 4 + len(sections))
     r, tw, chord, tip = d[0], d[1], d[2], d[3]
-    kin = _kinematics(big_r, syms, r, tw)
+    kin = _kinematics(big_r, syms, r, tw, cut)
     alpha, speed = kin["alpha"], kin["speed"]
     mach = speed / a_snd
     alpha_t, mach_t = ca.SX.sym("alpha_T"), ca.SX.sym("mach_T")
@@ -412,7 +429,7 @@ def _aero_expressions(big_r: float, sections: tuple, aero: str, dcd: float = 0.0
     return {"ins": ins, "names": names, "L": loads_of(cl, cd, cm), "alpha": alpha, "mach": mach,
             "cl": cl, "cd": cd, "cm": cm, "ad": ad, "alpha_u_dot": kin["alpha_u_dot"], "g": kin["g"],
             "table_args": (alpha_t, mach_t), "table_values": (alpha_tab, mach), "c_qs": c_qs, "c_att": c_att,
-            "s_att": s_att, "loads_of": loads_of, "d": d}
+            "s_att": s_att, "loads_of": loads_of, "d": d, "cut": kin.get("cut")}
 
 
 @lru_cache(maxsize=None)
@@ -503,15 +520,16 @@ class _SwitchedKernel:
 def _aero_kernel_jacobian(big_r: float, sections: tuple, aero: str, local: tuple, shared: tuple,
                           dcd: float = 0.0) -> ca.Function:
     """``y = L`` of :func:`_aero_kernel` and its Jacobians (:func:`_kernel_jacobian` layout)."""
-    e = _aero_expressions(big_r, sections, aero, dcd)
+    e = _aero_expressions(big_r, sections, aero, dcd, cut=True)
     syms = dict(zip(e["names"], e["ins"]))
     y = e["L"]
     return _placeholder_jacobian(f"aero_station_{aero}_{'_'.join(sections)}_jac", e["ins"], e["names"], syms, y,
                                  local, shared, [e["ad"], *e["table_args"]],
-                                 [e["alpha_u_dot"], *e["table_values"]], 1)
+                                 [e["alpha_u_dot"], *e["table_values"]], 1, cut=e["cut"])
 
 
-def _placeholder_jacobian(name, ins, names, syms, y, local, shared, placeholders, values, n_rate, extra=()):
+def _placeholder_jacobian(name, ins, names, syms, y, local, shared, placeholders, values, n_rate, extra=(),
+                          cut=None):
     """Kernel outputs ``y`` and their Jacobians with respect to the local and shared inputs.
 
     ``y`` depends on the inputs directly and through ``placeholders`` (the first ``n_rate`` of
@@ -519,30 +537,44 @@ def _placeholder_jacobian(name, ins, names, syms, y, local, shared, placeholders
     ``dy/dx = dy/dx|_p + dy/dp dp/dx``, the first term in reverse mode (no table derivatives), the
     second with one derivative per placeholder, then the placeholders substituted.
 
-    ``extra``: ``(name, expression)`` pairs returned after the Jacobians; the name ``"y1"`` is
-    ``dy / d alpha_u_dot`` (the first placeholder's column of ``dy/dp``) and needs no expression.
+    ``extra``: ``(name, expression)`` pairs returned after the Jacobians; an expression None is
+    ``dy / d alpha_u_dot`` (the first placeholder's column of ``dy/dp``).
+
+    ``cut = (z, z_values)``: ``y`` and the placeholders' values depend on most inputs only through
+    the few flow quantities ``z`` (:func:`_kinematics`), so ``dy/dx = dy/dx|_z + (dy/dz) dz/dx``
+    with ``dy/dz`` in forward mode (four directions) and ``dz/dx`` in reverse (four rows), narrower
+    than AD of ``y`` across all the inputs; then ``z`` substituted (issue #13; validation MC14).
     """
     x_loc = ca.vertcat(*[syms[n] for n in local])
     x_sh = ca.vertcat(*[syms[n] for n in shared])
     p = ca.vertcat(*placeholders)
     pv = ca.vertcat(*values)
     rev = {"allow_forward": False}
-    dy_dp = ca.horzcat(ca.jacobian(y, p[:n_rate], rev), ca.jacobian(y, p[n_rate:], {"allow_reverse": False}))
+    fwd = {"allow_reverse": False}
+    dy_dp = ca.horzcat(ca.jacobian(y, p[:n_rate], rev), ca.jacobian(y, p[n_rate:], fwd))
     jl = ca.jacobian(y, x_loc, rev) + ca.mtimes(dy_dp, ca.jacobian(pv, x_loc))
     js = ca.jacobian(y, x_sh, rev) + ca.mtimes(dy_dp, ca.jacobian(pv, x_sh))
+    if cut is not None:
+        z, zv = cut
+        dy_dz = ca.jacobian(y, z, fwd) + ca.mtimes(dy_dp, ca.jacobian(pv, z))
+        jl = jl + ca.mtimes(dy_dz, ca.jacobian(zv, x_loc, rev))
+        js = js + ca.mtimes(dy_dz, ca.jacobian(zv, x_sh, rev))
     more = [dy_dp[:, 0] if ex is None else ex for _, ex in extra]
     outs = ca.substitute([y, jl, js.T] + more, placeholders, values)
+    if cut is not None:
+        outs = ca.substitute(outs, [cut[0]], [cut[1]])
     return ca.Function(name, ins, ca.cse(outs), names, ["y", "J_loc", "J_sh_T"] + [n for n, _ in extra])
 
 
-def _unsteady_expressions(big_r: float, sections: tuple) -> dict:
+def _unsteady_expressions(big_r: float, sections: tuple, cut: bool = False) -> dict:
     """Symbols and expressions of one unsteady station (see :func:`_unsteady_kernel`); the Mach
-    number of the airfoil tables as a placeholder, as in :func:`_aero_expressions`."""
+    number of the airfoil tables as a placeholder, as in :func:`_aero_expressions` (and ``cut`` as
+    there)."""
     syms = _kin_symbols()
     x = ca.SX.sym("x", 8)
     a_snd = ca.SX.sym("a_sound")
     d = ca.SX.sym("d", 3 + len(sections))
-    kin = _kinematics(big_r, syms, d[0], d[1])
+    kin = _kinematics(big_r, syms, d[0], d[1], cut)
     ad = ca.SX.sym("alpha_dot")
     mach_t = ca.SX.sym("mach_T")
     # Deficit states (module docstring): x = delta + P0 u~, u~ = s (alpha_u - alpha_ref), with the
@@ -572,7 +604,7 @@ def _unsteady_expressions(big_r: float, sections: tuple) -> dict:
     names = list(_KIN_INPUTS) + ["x", "a_sound", "d"]
     return {"ins": [syms[k] for k in _KIN_INPUTS] + [x, a_snd, d], "names": names, "K": xdot, "ad": ad,
             "alpha_u_dot": kin["alpha_u_dot"], "g": kin["g"], "table_args": (mach_t,),
-            "table_values": (kin["speed"] / a_snd,)}
+            "table_values": (kin["speed"] / a_snd,), "cut": kin.get("cut")}
 
 
 @lru_cache(maxsize=None)
@@ -598,11 +630,11 @@ def _unsteady_kernel_jacobian(big_r: float, sections: tuple, local: tuple, share
     """``y = K`` of :func:`_unsteady_kernel` and its Jacobians (:func:`_kernel_jacobian` layout),
     and the factors of their rate part: ``K1 = dK / d alpha_u_dot`` (8) and ``g`` (:func:`_kinematics`;
     ``K`` depends on the acceleration-level rates only through ``alpha_u_dot``, affinely)."""
-    e = _unsteady_expressions(big_r, sections)
+    e = _unsteady_expressions(big_r, sections, cut=True)
     syms = dict(zip(e["names"], e["ins"]))
     return _placeholder_jacobian(f"unsteady_station_{'_'.join(sections)}_jac", e["ins"], e["names"], syms, e["K"],
                                  local, shared, [e["ad"], *e["table_args"]], [e["alpha_u_dot"], *e["table_values"]], 1,
-                                 extra=(("K1", None), ("g", e["g"])))
+                                 extra=(("K1", None), ("g", e["g"])), cut=e["cut"])
 
 
 #: Inputs of :func:`ln_offset_kernel` (the station kinematics without any rate input).

@@ -341,3 +341,43 @@ def test_unsteady_stations_use_the_1d_high_angle_tables_with_the_same_values(sec
     monkeypatch.setattr(af, "mach_independent_limit", lambda sec: 40.0 * np.pi / 180.0)
     with pytest.raises(ValueError, match="depend on Mach up to"):
         rotor._unsteady_tables(sections[0], ca.SX.sym("a"), ca.SX.sym("m"))
+
+
+@pytest.mark.parametrize("kind", ["unsteady", "quasi_steady", "unsteady_station"])
+@pytest.mark.parametrize("sections", [("SC1095",), ("SC1095", "SC1094R8")])
+def test_station_jacobians_through_the_flow_quantities_equal_ad(kind, sections):
+    """The station kernels' Jacobians go through the four flow quantities ``u_t, u_p``, the pitch
+    rate and ``alpha_u_dot`` (``rotor._kinematics(cut=True)``, issue #13): equal to CasADi's AD of
+    the kernel across all its inputs (``rotor._kernel_jacobian``) -- loads and Jacobians to 1e-12 of
+    each output's largest entry -- over 600 random stations that span the circle of angles of
+    attack."""
+    from helisym.model import rotor
+
+    if kind == "unsteady_station":
+        kern = rotor._unsteady_kernel(8.18, sections, False)
+        local = ("xi", "xi_dot", "xi_ddot", "lam", "lam_dot", "x")
+        shared = ("theta", "theta_dot", "v0", "w", "v0_dot", "w_dot", "Omega", "a_sound")
+        cut = rotor._unsteady_kernel_jacobian(8.18, sections, local, shared)
+        out = ("K",)
+    else:
+        kern = rotor._aero_kernel(8.18, sections, kind, False, 0.0)
+        local, shared = (A_LOCAL, A_SHARED) if kind == "unsteady" else (("xi", "xi_dot", "lam"),
+                                                                       ("theta", "theta_dot", "v0", "w", "Omega",
+                                                                        "rho", "a_sound"))
+        cut = rotor._aero_kernel_jacobian(8.18, sections, kind, local, shared, 0.0)
+        out = ("L",)
+    plain = rotor._kernel_jacobian(kern, local, shared, out)
+    assert cut.n_instructions() < plain.n_instructions()
+    n = 600
+    probe = rotor._aero_kernel(8.18, sections, "unsteady", False, 0.0)
+    inputs = _station_inputs(probe, n, len(sections), np.random.default_rng(2027))
+    alpha = np.abs(np.degrees(np.array(probe.map(n)(*inputs)[1]).ravel()))
+    assert np.mean(alpha < 36) > 0.05 and np.mean(alpha > 60) > 0.2
+    args = dict(zip(probe.name_in(), inputs))
+    if kind == "unsteady_station":
+        args["d"] = np.delete(args["d"], 3, axis=0)            # [r, twist, chord, weights]: no tip factor
+    a = plain.map(n)(**{k: args[k] for k in plain.name_in()})
+    b = cut.map(n)(**{k: args[k] for k in cut.name_in()})
+    for k in ("y", "J_loc", "J_sh_T"):
+        x, y = np.array(ca.densify(b[k])), np.array(ca.densify(a[k]))
+        assert np.max(np.abs(x - y)) <= 1e-12 * max(1.0, np.max(np.abs(y))), k
