@@ -14,7 +14,9 @@ same groups, the cheapest arrangement of the same work), it reports
   coupled rates and the airfoil-table spline calls, reported as a number of calls, not counted),
   split by subsystem
   (blade structure at the Gauss points, airfoil stations, unsteady stations, inflow, airframe,
-  glue), against the reference's;
+  glue), against the reference's; the same count of the structured Jacobian ``f.jacobian()``, and
+  the size of the C of f with that Jacobian in one file (f as built, and the generated form that
+  ``compile_rhs`` compiles);
 - **f and df/dy in the VM**: medians and ranges of ``--rounds`` rounds, the two models timed
   alternately in each round (same machine state), and the same-run ratio; df/dy is
   ``ca.jacobian`` of f (through the model's structured Jacobian, plus the seeds and the scatter of
@@ -392,6 +394,27 @@ def report_ops(model, ref) -> None:
           f"helisym also calls airfoil-table splines {calls:,} times (not counted)")
     for k, v in sorted(split.items(), key=lambda kv: -kv[1]):
         print(f"   {v:>9,}  {100 * v / total:5.1f} %  {k}")
+    j_total, j_split, j_calls = operation_count(model.f.jacobian())
+    print(f"operations of the structured Jacobian f.jacobian(): {j_total:,} ({j_total / total:.1f} f); "
+          f"airfoil-table splines and their derivatives called {j_calls:,} times (not counted)")
+    for k, v in sorted(j_split.items(), key=lambda kv: -kv[1]):
+        print(f"   {v:>9,}  {100 * v / j_total:5.1f} %  {k}")
+    gen = model.generation_functions()["f"]
+    pairs = {"f as built and f.jacobian()": (model.f, model.f.jacobian()),
+             "the generated f and its Jacobian (compile_rhs)": (gen, gen.jacobian())}
+    print("C of f and its structured Jacobian in one file (helisym's codegen options): " +
+          "; ".join(f"{k} {c_bytes(*fns) / 1e6:.2f} MB" for k, fns in pairs.items()))
+
+
+def c_bytes(*funs: ca.Function) -> int:
+    """Size of the C that CasADi generates for ``funs`` in one file with helisym's options."""
+    from helisym.model import compiled as _compiled
+
+    cg = ca.CodeGenerator("size.c", {"with_header": False, **_compiled.CODEGEN_OPTIONS})
+    for fn in funs:
+        cg.add(fn)
+    with tempfile.TemporaryDirectory(prefix="helisym-core-bench-") as wd:
+        return os.path.getsize(cg.generate(wd + os.sep))
 
 
 def save(out: str, model, f_h, jac) -> int:
