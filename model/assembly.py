@@ -882,38 +882,9 @@ class _Assembly:
         # Structured Jacobians (implicit-function theorem on the residual).
         partials = self.jacobian_core()
         perm = np.argsort(np.concatenate([self.z_idx, self.e_idx])).tolist()
-        n_e, n_z = len(e_idx), len(z_idx)
+        n_e = len(e_idx)
         e_cols = ca.DM(ca.Sparsity.triplet(n, n_e, e_idx, list(range(n_e))), 1.0)
-        e_rows = ca.DM(ca.Sparsity.triplet(n, n, e_idx, e_idx), 1.0)           # keeps the explicit rows
-        z_rows = ca.DM(ca.Sparsity.triplet(n, n_z, z_idx, list(range(n_z))), 1.0)
-
-        u_rows = self._unsteady_gain_scatter(partials) if self.unsteady else None
-
-        def dydot_dw(yy, uu, tt, pp, yd):
-            # d y_dot / d w in the state's order: the coupled rates' rows dz = -D with
-            # D = r_z[z]^-1 r_w[z], the explicit rates' rows -(r_w[e] + r_z[e] dz), as
-            # -E r_w + (E r_z - Z) D (E: the explicit rows, Z: the coupled rows' places): the same
-            # pattern and values (to round-off: the sums run in another order) as stacking and
-            # permuting the two, without the stacking's intermediate 218 x 225 matrices (issue #13:
-            # the C's sparsity patterns and copies; validation MC11). Of the explicit rows only the
-            # unsteady ones depend on z, rank one per station: E r_z = -S BD(K1) A (S their
-            # places), so E r_z D = -S BD(K1) (A D), a product by the n_u N rows of A instead of
-            # the 8 n_u N of r_z[unsteady] (validation MC12).
-            r_w, r_z, *factors = partials(yy, uu, tt, pp, yd[z_idx])
-            d = ca.solve(r_z[z_idx, :], r_w[z_idx, :], _LINSOL)
-            if not factors:
-                k = ca.mtimes(e_rows, r_z) - z_rows
-                acc = -ca.mtimes(e_rows, r_w)
-                # mac accumulates into its third argument's pattern: that of the sum
-                pattern = acc.sparsity().unite(ca.mtimes(k.sparsity(), d.sparsity()))
-                return ca.mac(k, d, ca.project(acc, pattern))
-            k1, a_u = factors
-            gain = ca.mtimes(u_rows, block_diagonal(k1, 8, k1.size2(), 1))      # (n, n_u N): -S BD(K1)
-            acc = -ca.mtimes(e_rows, r_w) - ca.mtimes(z_rows, d)
-            ad = ca.mtimes(a_u, d)
-            pattern = acc.sparsity().unite(ca.mtimes(gain.sparsity(), ad.sparsity()))
-            return ca.mac(gain, ad, ca.project(acc, pattern))
-
+        dydot_dw = self._implicit_step(partials)
         out = ca.MX.sym("out_y_dot", n)
         jw = dydot_dw(y, u, t, p, out)
         split = [0, n, n + 4, n + 5, n + 5 + n_p]
@@ -946,6 +917,43 @@ class _Assembly:
                                ["y", "y_dot", "u", "t", "p"], ["r"], opts(jac_r))
         self.reference = {"f_p": f_p_core, "residual": residual_core}
         return f_p, f, residual
+
+    def _implicit_step(self, partials):
+        """``(y, u, t, p, y_dot) -> d y_dot / d w`` (MX, the state's order) from ``partials``
+        (:meth:`jacobian_core`): the implicit-function theorem on the residual.
+
+        The coupled rates' rows are ``dz = -D`` with ``D = r_z[z]^-1 r_w[z]``, the explicit rates'
+        rows ``-(r_w[e] + r_z[e] dz)``, as ``-E r_w + (E r_z - Z) D`` (E: the explicit rows, Z: the
+        coupled rows' places): the same pattern and values (to round-off: the sums run in another
+        order) as stacking and permuting the two, without the stacking's intermediate 218 x 225
+        matrices (issue #13: the C's sparsity patterns and copies; validation MC11). Of the explicit
+        rows only the unsteady ones depend on z, rank one per station: ``E r_z = -S BD(K1) A`` (S
+        their places), so ``E r_z D = -S BD(K1) (A D)``, a product by the ``n_u N`` rows of A
+        instead of the ``8 n_u N`` of ``r_z[unsteady]`` (validation MC12).
+        """
+        n = self.lay.size
+        z_idx, e_idx = self.z_idx.tolist(), self.e_idx.tolist()
+        e_rows = ca.DM(ca.Sparsity.triplet(n, n, e_idx, e_idx), 1.0)           # keeps the explicit rows
+        z_rows = ca.DM(ca.Sparsity.triplet(n, len(z_idx), z_idx, list(range(len(z_idx)))), 1.0)
+        u_rows = self._unsteady_gain_scatter(partials) if self.unsteady else None
+
+        def dydot_dw(yy, uu, tt, pp, yd):
+            r_w, r_z, *factors = partials(yy, uu, tt, pp, yd[z_idx])
+            d = ca.solve(r_z[z_idx, :], r_w[z_idx, :], _LINSOL)
+            if not factors:
+                k = ca.mtimes(e_rows, r_z) - z_rows
+                acc = -ca.mtimes(e_rows, r_w)
+                # mac accumulates into its third argument's pattern: that of the sum
+                pattern = acc.sparsity().unite(ca.mtimes(k.sparsity(), d.sparsity()))
+                return ca.mac(k, d, ca.project(acc, pattern))
+            k1, a_u = factors
+            gain = ca.mtimes(u_rows, block_diagonal(k1, 8, k1.size2(), 1))      # (n, n_u N): -S BD(K1)
+            acc = -ca.mtimes(e_rows, r_w) - ca.mtimes(z_rows, d)
+            ad = ca.mtimes(a_u, d)
+            pattern = acc.sparsity().unite(ca.mtimes(gain.sparsity(), ad.sparsity()))
+            return ca.mac(gain, ad, ca.project(acc, pattern))
+
+        return dydot_dw
 
     def _unsteady_gain_scatter(self, partials) -> ca.DM:
         """``-S`` (n, 8 n_u N): the unsteady block's rows of the state, with sign; and a check that
