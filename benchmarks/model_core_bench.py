@@ -227,6 +227,22 @@ def _called(fun: ca.Function, name: str):
     return None
 
 
+def implicit_step_in_situ(model, rounds: int = 5) -> dict:
+    """Medians of ``f.jacobian()`` and of the ``residual_partials`` it calls, at the benchmark's
+    state and the same coupled rates, timed alternately [s]: their difference is the
+    implicit-function step (the solve for the coupled rates' Jacobian and the products after it)."""
+    jf = model.f.jacobian()
+    partials = _called(jf, "residual_partials")
+    y0 = sample_state(model)
+    yd = np.array(model.f(y0, U0, 0.013)).ravel()
+    lay = model.states
+    z_idx = np.concatenate([np.r_[lay.slice(b)] for b in ("velocity", "rates", "rotor_q_dot", "inflow")])
+    args_j = [y0, U0, 0.013, yd]
+    args_p = [y0, U0, 0.013, model.p0, yd[z_idx]]
+    t = interleaved({"jac_f": lambda: jf(*args_j), "partials": lambda: partials(*args_p)}, rounds)
+    return {k: v[0] for k, v in t.items()}
+
+
 def blade_stages(model, rounds: int = 5) -> dict:
     """VM time of one blade's affine evaluation by stage, each stage a Function of the blade's
     inputs timed with the same DM arguments (no conversion in the timing): the call alone (a
@@ -278,6 +294,11 @@ def report_profile(model, compile_too: bool = False) -> None:
               f"total {fmt(total)}):")
         for name, cls, calls, t, tot in rows:
             print(f"   {name:64s} {cls:12s} x{calls:<4d} {fmt(t):>9s}  {fmt(tot):>9s}  {100 * tot / total:5.1f} %")
+    step = implicit_step_in_situ(model)
+    print(f"   the implicit-function step in situ (flight-like point): f.jacobian() {fmt(step['jac_f'])}, its "
+          f"residual_partials at the same point {fmt(step['partials'])}: the step "
+          f"{fmt(step['jac_f'] - step['partials'])} ({100 * (1 - step['partials'] / step['jac_f']):.0f} %; the "
+          "split above times the children at random inputs and leaves the difference to the caller's own)")
     st = blade_stages(model)
     c = st["call"]
     parts = {"pre (frame terms, modal expansions)": st["pre"] - c, "the mapped kernels": st["pre + kernels"] - st["pre"],
