@@ -503,8 +503,9 @@ class _SwitchedKernel:
     def name_in(self):
         return self.stage.name_in()
 
-    def map(self, n: int, parallelization: str = "serial"):
-        stage, blend = self.stage.map(n, parallelization), self.blend.map(n, parallelization)
+    def map(self, n: int, parallelization: str = "serial", unroll: bool = False):
+        stage = unrolled(self.stage, n) if unroll else self.stage.map(n, parallelization)
+        blend = self.blend.map(n, parallelization)
 
         def call(**kw):
             o = stage(**kw)
@@ -730,11 +731,36 @@ def _groups(weights: dict, n: int):
     return list(out.items())
 
 
-class _StationSet:
-    """Stations of one kind (aerodynamic or unsteady), grouped by airfoil blend, with their data."""
+def unrolled(kern: ca.Function, n: int) -> ca.Function:
+    """``kern.map(n)`` as one SX Function: the same inputs, outputs, names and values (bit for bit),
+    the ``n`` evaluations as one straight list of SX instructions (a call of an opaque Function,
+    an airfoil table, stays a call).
 
-    def __init__(self, weights: dict, n: int, data_rows, kernel):
+    In the CasADi VM a serial map calls the kernel once per station, each call setting up its
+    arguments; the unrolled form runs the same instructions without those calls (0.78 of the
+    map's time for 23 airfoil stations; docs/performance.md). For the VM only: generated C would
+    hold ``n`` copies of the kernel, so the Jacobian's kernels keep their maps (the generated
+    form of f expands the blade to SX anyway, :meth:`HelicopterModel.generation_functions`).
+    """
+    ins = [ca.SX.sym(kern.name_in(i), ca.repmat(kern.sparsity_in(i), 1, n)) for i in range(kern.n_in())]
+    return ca.Function(f"unrolled{n}_{kern.name()}", ins, kern.map(n, "serial").call(ins), kern.name_in(),
+                       kern.name_out())
+
+
+def _mapped(kern, n: int, unroll: bool):
+    """``kern`` over ``n`` stations: a serial map, or :func:`unrolled` (``unroll``)."""
+    if isinstance(kern, _SwitchedKernel):
+        return kern.map(n, "serial", unroll=unroll)
+    return unrolled(kern, n) if unroll else kern.map(n, "serial")
+
+
+class _StationSet:
+    """Stations of one kind (aerodynamic or unsteady), grouped by airfoil blend, with their data.
+    ``unroll``: evaluate each group's kernel :func:`unrolled` instead of as a map (the VM form of f)."""
+
+    def __init__(self, weights: dict, n: int, data_rows, kernel, unroll: bool = False):
         self.n = n
+        self.unroll = unroll
         self.groups = []
         for secs, idx in _groups(weights, n):
             cols = np.vstack([np.asarray(data_rows, float)[:, idx]] + [np.asarray(weights[s], float)[idx][None, :]
@@ -750,7 +776,7 @@ class _StationSet:
             args = dict(shared)
             args.update({k: (v if len(self.groups) == 1 else v[:, idx]) for k, v in local.items()})
             args["d"] = data
-            res = kern.map(len(idx), "serial")(**{k: args[k] for k in kern.name_in()})
+            res = _mapped(kern, len(idx), self.unroll)(**{k: args[k] for k in kern.name_in()})
             outs.append([res[k] for k in names_out])
         joined = [ca.horzcat(*[o[j] for o in outs]) for j in range(len(names_out))]
         if self.perm is not None:
@@ -833,9 +859,10 @@ class _Blade:
         big_r = self.big_r
         dcd = float(getattr(rotor, "drag_increment", 0.0))
         rows_a = np.vstack([stations.r_over_R * big_r, stations.twist, stations.chord, stations.tip_factor])
+        # the affine path (f, the residual) evaluates its kernels unrolled; the others as maps
         self.aero_set = _StationSet(stations.section_weight, self.n_a, rows_a,
                                     lambda secs: (_aero_kernel_switched(big_r, secs, dcd) if self.unsteady else
-                                                  _aero_kernel(big_r, secs, aero, True, dcd)))
+                                                  _aero_kernel(big_r, secs, aero, True, dcd)), unroll=True)
         self.aero_set_direct = _StationSet(stations.section_weight, self.n_a, rows_a,
                                            lambda secs: _aero_kernel(big_r, secs, aero, False, dcd))
         fams = {f[0]: f[1:] for f in self.families()}
@@ -848,7 +875,7 @@ class _Blade:
             rows_u = np.vstack([stations.unsteady_r_over_R * big_r, stations.unsteady_twist,
                                 stations.unsteady_chord])
             self.unst_set = _StationSet(stations.unsteady_section_weight, self.n_u, rows_u,
-                                        lambda secs: _unsteady_kernel(big_r, secs, True))
+                                        lambda secs: _unsteady_kernel(big_r, secs, True), unroll=True)
             self.unst_set_direct = _StationSet(stations.unsteady_section_weight, self.n_u, rows_u,
                                                lambda secs: _unsteady_kernel(big_r, secs, False))
             self.unst_jac = _StationSet(stations.unsteady_section_weight, self.n_u, rows_u,
@@ -918,7 +945,8 @@ class _Blade:
         pk = self.pk
         kern = pk.affine if affine else pk.loads
         # (pk.affine is specialized to zero xi_ddot rows v..phi: pre() gives them at q_ddot = 0)
-        res = {"P": kern.map(pk.n_points, "serial")(**pre["P"]["local"], **pre["P"]["shared"], d=pk.data)}
+        mapped = unrolled(kern, pk.n_points) if affine else kern.map(pk.n_points, "serial")
+        res = {"P": mapped(**pre["P"]["local"], **pre["P"]["shared"], d=pk.data)}
         sens = affine and self.unsteady
         names = ["L", "alpha", "mach", "c"] + (["L1", "g", "c1"] if sens else [])
         res["A"] = (self.aero_set if affine else self.aero_set_direct)(pre["A"]["shared"], pre["A"]["local"], names)

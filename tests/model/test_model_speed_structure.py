@@ -199,3 +199,23 @@ def test_f_and_its_jacobian_generate_c(small, tmp_path):
         cg.add(fun)
         src = cg.dump()
         assert "does not support code generation" not in src
+
+
+def test_unrolled_kernels_equal_their_maps(small):
+    # rotor.unrolled: the kernel over n stations as one SX Function, the same names and values
+    # bit for bit as the serial map; the affine blade (f, the residual) uses it, the Jacobian keeps
+    # its maps (their C would hold n copies)
+    affine = small.blade_functions.affine
+    called = calls(affine)
+    assert any(k.startswith("unrolled") and "aero_station" in k for k in called)
+    assert any(k.startswith("unrolled") and "structure_point" in k for k in called)
+    assert not any(k.startswith("map") and ("aero_station_attached" in k or "point_affine" in k) for k in called)
+    assert not any(k.startswith("unrolled") for k in calls(small.blade_functions.jacobian))
+    kern = rotor._unsteady_kernel(8.18, ("SC1095",), True)
+    n = 5
+    mapped, unr = kern.map(n, "serial"), rotor.unrolled(kern, n)
+    assert unr.name_in() == kern.name_in() and unr.name_out() == kern.name_out()
+    rng = np.random.default_rng(8)
+    args = [rng.normal(size=mapped.sparsity_in(i).shape) for i in range(mapped.n_in())]
+    for a, b in zip(mapped(*args), unr(*args)):
+        assert np.array_equal(np.array(ca.densify(a)), np.array(ca.densify(b)))
