@@ -800,6 +800,13 @@ _AXIAL_ROWS = ("xi", "xi_dot", "xi_ddot")
 _LOCAL_ROWS = {"xi": 6, "xi_dot": 6, "xi_ddot": 6, "kappa": 3, "lam": 1, "lam_dot": 1, "x": 8}
 
 
+def _rate_sensitivity(proj: ModalProjection, gq, g):
+    """``alpha_u_dot``'s sensitivity per station (columns) to ``[q_ddot; zeta]`` (M + 6 rows; ``zeta``
+    the frame rates ``[v0_dot; w_dot]``) from the kernels' ``g`` (:data:`N_RATE_SENS` rows): the
+    station's acceleration rows projected on the modes, then the frame rows as they are."""
+    return ca.vertcat(proj.columns(gq, g[0, :], g[1, :], g[2, :], ca.DM.zeros(1, proj.n)), g[3:9, :])
+
+
 def _without_axial(v):
     """``v`` (6, n) with its first (axial) row zero."""
     return ca.vertcat(type(v).zeros(1, v.size2()), v[1:, :])
@@ -807,6 +814,12 @@ def _without_axial(v):
 
 _BLADE_INPUTS = ("q", "q_dot", "q_ddot", "x_u", "x_u_dot", "psi", "Omega", "theta", "theta_dot", "vel_b", "omega_b",
                  "acc_b", "omega_dot_b", "g_b", "lam", "lam_dot", "lam_u", "lam_u_dot", "rho", "a_sound")
+
+
+def _beta_offsets(sizes: dict) -> dict:
+    """Offset of each blade input in ``beta`` (the inputs stacked in :data:`_BLADE_INPUTS` order)."""
+    return dict(zip(_BLADE_INPUTS, np.cumsum([0] + [sizes.get(k, 1) for k in _BLADE_INPUTS]).tolist()))
+
 
 #: Inputs of the blade Function that are time derivatives of states at the acceleration level.
 RATE_INPUTS = ("q_ddot", "acc_b", "omega_dot_b", "lam_dot", "lam_u_dot")
@@ -1072,14 +1085,15 @@ class _Blade:
             parts.append((block_diagonal(res["J_loc"], k_out, n, k_loc), res["J_sh_T"].T, jx_mx[2 * i],
                           jx_mx[2 * i + 1]))
         pj = [c + v for c, v in zip(post_c, post_jac(beta_mx, *yvals))]
-        k_out = {key: self._unstack(key, yvals[i], fams[i][3], n_of[key]) for i, (key, *_r) in enumerate(fams)}
-        b_val = self.post(mx, pre_mx, k_out, affine=False)
+        kernel_out = {key: self._unstack(key, yvals[i], fams[i][3], n_of[key]) for i, (key, *_r) in enumerate(fams)}
+        b_val = self.post(mx, pre_mx, kernel_out, affine=False)
         jac = pj[0]
         if post_keys:
-            axial = {"P": k_out["P"]["l9"][0, :], "A": k_out["A"]["L"][0, :] * self.weight.T}  # as in post()
+            # the axial loads, as in post()
+            axial = {"P": kernel_out["P"]["l9"][0, :], "A": kernel_out["A"]["L"][0, :] * self.weight.T}
             hess = sum(self._projection(key).load_hessian(pre_mx["nodes"][key], axial[key].T) for key in post_keys)
             m, n_b, n_beta = self.m, b_vec.size1(), beta.size1()
-            q0 = int(np.cumsum([0] + [sizes.get(k, 1) for k in _BLADE_INPUTS])[_BLADE_INPUTS.index("q")])
+            q0 = _beta_offsets(sizes)["q"]
             rows = ca.DM(ca.Sparsity.triplet(n_b, m, list(range(m)), list(range(m))), 1.0)      # the residual rows
             cols = ca.DM(ca.Sparsity.triplet(m, n_beta, list(range(m)), list(range(q0, q0 + m))), 1.0)  # q
             jac = jac + ca.mtimes(rows, ca.mtimes(hess, cols))
@@ -1103,7 +1117,7 @@ class _Blade:
         src = ca.vertcat(ca.vec(-pre["gq"][key]), ca.vec(rd["ud_q"]), ca.vec(rd["udd_q"]), ca.vec(2.0 * rd["ud_q"]))
         off = dict(zip(loc, np.cumsum([0] + [_LOCAL_ROWS[name] for name in loc]).tolist()))
         k_loc = sum(_LOCAL_ROWS[name] for name in loc)
-        start = dict(zip(_BLADE_INPUTS, np.cumsum([0] + [sizes.get(b, 1) for b in _BLADE_INPUTS]).tolist()))
+        start = _beta_offsets(sizes)
         # (row in the station's block, beta column start, source block): -D^T = -gq^T (block 0),
         # d u_dot / d q (1), d u_ddot / d q (2), d u_ddot / d q_dot = 2 d u_dot / d q (3)
         entries = [("xi", "q", 0), ("xi_dot", "q", 1), ("xi_dot", "q_dot", 0),
@@ -1123,10 +1137,9 @@ class _Blade:
         ``dB`` (rank one per station): the assembly's implicit-function step multiplies by the
         narrow factor instead of the 8 n_u rows (issue #13)."""
         m, n_u = self.m, self.n_u
-        gq_u = pre["gq"]["U"]
         # alpha_u_dot per station against [q_ddot; zeta] (zeta = P [V_dot; omega_dot] + const), as
         # in _rate_jacobian, then against [q_ddot; V_dot; omega_dot]
-        gzu = ca.vertcat(self.proj_u.columns(gq_u, g[0, :], g[1, :], g[2, :], ca.DM.zeros(1, n_u)), g[3:9, :])
+        gzu = _rate_sensitivity(self.proj_u, pre["gq"]["U"], g)
         s_rates = ca.mtimes(gzu.T, ca.diagcat(ca.DM.eye(m), pre["fr"]["P"]))          # (n_u, M + 6)
         cols = {"q_ddot": s_rates[:, 0:m], "acc_b": s_rates[:, m:m + 3], "omega_dot_b": s_rates[:, m + 3:m + 6],
                 "lam_u_dot": ca.diag(g[9, :])}
@@ -1174,7 +1187,7 @@ class _Blade:
         w_row = self.weight.T
         l1, g = ao["L1"], ao["g"]
         # alpha_u_dot sensitivity per station to [q_ddot; zeta] and the loads' per unit alpha_u_dot.
-        gz = ca.vertcat(pa.columns(gq_a, g[0, :], g[1, :], g[2, :], ca.DM.zeros(1, n_a)), g[3:9, :])
+        gz = _rate_sensitivity(pa, gq_a, g)
         lz = ca.vertcat(pa.columns(gq_a, l1[0, :], l1[1, :], l1[2, :], l1[3, :]), l1[0:3, :], l1[4:7, :])
         lzw = lz * ca.repmat(w_row, n_r, 1)
         j_r = j_r + ca.mtimes(lzw, gz.T)
@@ -1184,7 +1197,7 @@ class _Blade:
         j_n_lam = ca.diag(f1z * g[9, :])
         pu = self.proj_u
         gu = uo["g"]
-        gzu = ca.vertcat(pu.columns(gq_u, gu[0, :], gu[1, :], gu[2, :], ca.DM.zeros(1, n_u)), gu[3:9, :])
+        gzu = _rate_sensitivity(pu, gq_u, gu)
         k1 = uo["K1"]
         # (8 n_u, M + 6) already times the frame map: the station sensitivities (M + 6 rows, n_u
         # columns) take it before the per-station gains spread them to 8 rows each
