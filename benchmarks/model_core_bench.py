@@ -69,7 +69,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from reference_model import build_reference  # noqa: E402
 from timing import fmt, median_time  # noqa: E402
 
-from helisym.model.assembly import build_model  # noqa: E402
+from helisym.model.assembly import COUPLED_BLOCKS, build_model  # noqa: E402
 
 U0 = np.radians([17.0, 1.0, -0.5, 14.0])
 #: subsystems of the operation count: the first pattern that a called Function's name matches
@@ -236,7 +236,7 @@ def implicit_step_in_situ(model, rounds: int = 5) -> dict:
     y0 = sample_state(model)
     yd = np.array(model.f(y0, U0, 0.013)).ravel()
     lay = model.states
-    z_idx = np.concatenate([np.r_[lay.slice(b)] for b in ("velocity", "rates", "rotor_q_dot", "inflow")])
+    z_idx = np.concatenate([np.r_[lay.slice(b)] for b in COUPLED_BLOCKS])
     args_j = [y0, U0, 0.013, yd]
     args_p = [y0, U0, 0.013, model.p0, yd[z_idx]]
     t = interleaved({"jac_f": lambda: jf(*args_j), "partials": lambda: partials(*args_p)}, rounds)

@@ -55,7 +55,8 @@ from helisym.model.rotor import (AERO_MODELS, BladeFunctions, aero_stations, bui
                                  pitch_at_azimuth)
 
 __all__ = ["ModelConfig", "HelicopterModel", "build_model", "state_layout", "parameter_layout", "CONTROL_LAYOUT",
-           "DESIGN_PARAMETERS", "DESIGN_UNITS", "airframe_mass", "airframe_mass_properties", "rotor_speed_of"]
+           "DESIGN_PARAMETERS", "DESIGN_UNITS", "COUPLED_BLOCKS", "airframe_mass", "airframe_mass_properties",
+           "rotor_speed_of"]
 
 CONTROL_LAYOUT = Layout([Block("pitch", ("theta_0", "theta_1s", "theta_1c", "theta_t"), "rad", "control")])
 INFLOW_MODELS = ("peters_he", "pitt_peters", "uniform")
@@ -598,8 +599,7 @@ class _Assembly:
         self.i_flap = modes.labels.index("flap 1") if "flap 1" in modes.labels else 0
         self.slope_tip = float(modes.shapes([1.0]).w[0, self.i_flap] / (self.big_r - modes.root_radius))
         # The coupled rates z = [body accelerations, MBC accelerations, inflow rates] (layout order).
-        self.z_idx = np.concatenate([np.r_[lay.slice("velocity")], np.r_[lay.slice("rates")],
-                                     np.r_[lay.slice("rotor_q_dot")], np.r_[lay.slice("inflow")]])
+        self.z_idx = np.concatenate([np.r_[lay.slice(b)] for b in COUPLED_BLOCKS])
         self.e_idx = np.setdiff1d(np.arange(lay.size), self.z_idx)
         self.n_z = self.z_idx.size
         self.n_mbc = self.nb * self.m
@@ -871,7 +871,7 @@ class _Assembly:
         YD = lay.unpack(ydot)
         g_rates = self.rate_blocks(c, zs)
         blocks = {b.name: YD[b.name] - g_rates[b.name] for b in lay.blocks
-                  if b.name not in ("velocity", "rates", "rotor_q_dot", "inflow")}
+                  if b.name not in COUPLED_BLOCKS}
         blocks.update({"velocity": r_z[0:3], "rates": r_z[3:6], "rotor_q_dot": r_z[6:6 + n_mbc],
                        "inflow": r_z[6 + n_mbc:]})
         r_expr = lay.pack(blocks)
@@ -929,44 +929,34 @@ class _Assembly:
         matrices (issue #13: the C's sparsity patterns and copies; validation MC11). Of the explicit
         rows only the unsteady ones depend on z, rank one per station: ``E r_z = -S BD(K1) A`` (S
         their places), so ``E r_z D = -S BD(K1) (A D)``, a product by the ``n_u N`` rows of A
-        instead of the ``8 n_u N`` of ``r_z[unsteady]`` (validation MC12).
+        instead of the ``8 n_u N`` of ``r_z[unsteady]`` (validation MC12); without unsteady states
+        ``E r_z`` is zero.
         """
         n = self.lay.size
         z_idx, e_idx = self.z_idx.tolist(), self.e_idx.tolist()
+        u_rows = self.lay.slice("unsteady") if self.unsteady else slice(0, 0)
+        u_idx = list(range(u_rows.start, u_rows.stop))
+        if set(partials.sparsity_out(1).row()) & (set(e_idx) - set(u_idx)):
+            raise RuntimeError("structured Jacobian: an explicit row other than the unsteady states depends on the "
+                               "coupled rates; the implicit-function step here does not apply")
         e_rows = ca.DM(ca.Sparsity.triplet(n, n, e_idx, e_idx), 1.0)           # keeps the explicit rows
         z_rows = ca.DM(ca.Sparsity.triplet(n, len(z_idx), z_idx, list(range(len(z_idx)))), 1.0)
-        u_rows = self._unsteady_gain_scatter(partials) if self.unsteady else None
+        scatter = ca.DM(ca.Sparsity.triplet(n, len(u_idx), u_idx, list(range(len(u_idx)))), -1.0)   # -S
 
         def dydot_dw(yy, uu, tt, pp, yd):
             r_w, r_z, *factors = partials(yy, uu, tt, pp, yd[z_idx])
             d = ca.solve(r_z[z_idx, :], r_w[z_idx, :], _LINSOL)
-            if not factors:
-                k = ca.mtimes(e_rows, r_z) - z_rows
-                acc = -ca.mtimes(e_rows, r_w)
-                # mac accumulates into its third argument's pattern: that of the sum
-                pattern = acc.sparsity().unite(ca.mtimes(k.sparsity(), d.sparsity()))
-                return ca.mac(k, d, ca.project(acc, pattern))
-            k1, a_u = factors
-            gain = ca.mtimes(u_rows, block_diagonal(k1, 8, k1.size2(), 1))      # (n, n_u N): -S BD(K1)
             acc = -ca.mtimes(e_rows, r_w) - ca.mtimes(z_rows, d)
+            if not factors:
+                return acc
+            k1, a_u = factors
+            gain = ca.mtimes(scatter, block_diagonal(k1, 8, k1.size2(), 1))      # (n, n_u N): -S BD(K1)
             ad = ca.mtimes(a_u, d)
+            # mac accumulates into its third argument's pattern: that of the sum
             pattern = acc.sparsity().unite(ca.mtimes(gain.sparsity(), ad.sparsity()))
             return ca.mac(gain, ad, ca.project(acc, pattern))
 
         return dydot_dw
-
-    def _unsteady_gain_scatter(self, partials) -> ca.DM:
-        """``-S`` (n, 8 n_u N): the unsteady block's rows of the state, with sign; and a check that
-        no other explicit row of ``dr/dz`` has a structural nonzero (the factored step drops them)."""
-        n = self.lay.size
-        sl = self.lay.slice("unsteady")
-        rows = list(range(sl.start, sl.stop))
-        other = sorted(set(self.e_idx.tolist()) - set(rows))
-        r_z_sp = partials.sparsity_out(1)
-        if set(r_z_sp.row()) & set(other):
-            raise RuntimeError("structured Jacobian: an explicit row other than the unsteady states depends on the "
-                               "coupled rates; the factored implicit-function step does not apply")
-        return ca.DM(ca.Sparsity.triplet(n, len(rows), list(rows), list(range(len(rows)))), -1.0)
 
     def outputs(self, p0):
         y, u, t, p, c, z_sol = self._solution
@@ -1019,6 +1009,9 @@ class _Assembly:
 #: Jacobian's implicit-function solve: CasADi's QR, which code generation supports (LAPACK's LU is
 #: a little faster in the VM but cannot be generated).
 _LINSOL = "qr"
+#: The state blocks whose rates are coupled through the accelerations (``z``: body accelerations,
+#: MBC accelerations, inflow rates), solved together; the other blocks' rates are explicit.
+COUPLED_BLOCKS = ("velocity", "rates", "rotor_q_dot", "inflow")
 
 # Derivatives of f, f_p and residual: each carries its structured Jacobian (``custom_jacobian``)
 # and has CasADi's forward and reverse AD of its graph disabled, so that every derivative request
