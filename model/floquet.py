@@ -181,9 +181,9 @@ def monodromy(A_of_t: Callable[[float], np.ndarray], period: float, *, t0: float
     workers : int, optional
         Magnus (ignored by the other methods): threads computing the steps' exponentials
         ``exp(Omega_k)`` (each from its own two evaluations of ``A``) at once; they are multiplied
-        in step order, so ``Phi(T)`` is the same for any number of workers. ``A_of_t`` must then be safe to call from several threads
-        (:meth:`helisym.model.linearize.PeriodicLinearModel.A` is: CasADi evaluates without the
-        GIL). Default 1.
+        in step order, so ``Phi(T)`` is the same for any number of workers. ``A_of_t`` must then
+        be safe to call from several threads (:meth:`helisym.model.linearize.PeriodicLinearModel.A`
+        is: CasADi evaluates without the GIL). Default 1.
 
     Returns
     -------
