@@ -312,7 +312,7 @@ class ModalProjection:
                 raise ValueError(f"remainder: weights {remainder.weights.shape} and node slopes "
                                  f"{remainder.node_vp.shape} do not match {self.n} stations x {self.m} modes")
             self.node_vp, self.node_wp = ca.DM(remainder.node_vp), ca.DM(remainder.node_wp)
-            self.node_w_t = ca.DM(remainder.weights.T)                   # (K, n)
+            self._rule = _node_rule(np.asarray(remainder.weights, float), remainder.element_weights)
         self.nodal = remainder is not None if nodal is None else bool(nodal)
         if self.nodal:
             if remainder is None:
@@ -332,6 +332,20 @@ class ModalProjection:
     def _node_slopes(self, x):
         """Lag and flap slopes ``(K, 1)`` each at the remainder's nodes."""
         return ca.mtimes(self.node_vp, x), ca.mtimes(self.node_wp, x)
+
+    def _to_stations(self, rows):
+        """``rows L^T`` (m, n): node quantities ``rows`` (m, K) integrated by the remainder's rule
+        to every station (``L`` = ``weights``), factored as :func:`_node_rule`."""
+        part, blocks, full = self._rule
+        out = ca.mtimes(rows, part)
+        return out if blocks is None else out + ca.mtimes(ca.mtimes(rows, blocks), full)
+
+    def _to_nodes(self, lu):
+        """``L^T lu`` (K, 1): station values ``lu`` (n, 1) carried to the nodes by the weights (the
+        transpose of :meth:`_to_stations`)."""
+        part, blocks, full = self._rule
+        out = ca.mtimes(part, lu)
+        return out if blocks is None else out + ca.mtimes(blocks, ca.mtimes(full, lu))
 
     def same_nodes(self, other: "ModalProjection") -> bool:
         """True if ``other``'s remainder has the same nodes and node slopes (its :meth:`node_terms`
@@ -374,8 +388,8 @@ class ModalProjection:
             return self._g_lin(q) if glq is None else glq
         t = self.node_terms(q) if nodes is None else nodes
         c = (1.0 if self.nodal else 0.0) - 2.0 * t["eta1"]               # (K, 1); nodal: 1 / sqrt(1 - s)
-        rem = ca.mtimes(ca.mtimes(self.node_vp.T, ca.diag(c * t["a"])) + ca.mtimes(self.node_wp.T, ca.diag(c * t["b"])),
-                        self.node_w_t)
+        rem = self._to_stations(ca.mtimes(self.node_vp.T, ca.diag(c * t["a"]))
+                                + ca.mtimes(self.node_wp.T, ca.diag(c * t["b"])))
         if self.nodal:
             return rem
         return (self._g_lin(q) if glq is None else glq) + rem
@@ -417,7 +431,7 @@ class ModalProjection:
             c3 = r3 * sd ** 2 + r2 * sdd
             nodes["n_udd"] = rows(2.0 * a * c3 + 4.0 * r2 * sd * ad + 2.0 * r1 * add,
                                   2.0 * b * c3 + 4.0 * r2 * sd * bd + 2.0 * r1 * bdd)
-        return {"ud_q": ca.mtimes(nodes["n_ud"], self.node_w_t), "udd_q": ca.mtimes(nodes["n_udd"], self.node_w_t)}
+        return {"ud_q": self._to_stations(nodes["n_ud"]), "udd_q": self._to_stations(nodes["n_udd"])}
 
     def load_hessian(self, nodes: dict, lu):
         """``d (-D lu) / d q`` (M, M) for station loads ``lu`` (n, 1) held fixed (nodal form, MX or
@@ -434,7 +448,7 @@ class ModalProjection:
         if not self.nodal:
             raise ValueError("load_hessian: only for the nodal foreshortening")
         a, b = nodes["a"], nodes["b"]
-        lam = ca.mtimes(self.node_w_t, lu)                                      # (K, 1)
+        lam = self._to_nodes(lu)                                                # (K, 1)
         c = 1.0 - 2.0 * nodes["eta1"]
         c1 = -2.0 * nodes["eta2"]
         ab = 2.0 * lam * c1 * a * b
@@ -450,12 +464,12 @@ class ModalProjection:
         """``xi`` (6, n) from ``q`` and ``gq = self.gq(q)`` (``nodes``, ``glq`` as for :meth:`gq`)."""
         if self.nodal:
             t = self.node_terms(q) if nodes is None else nodes
-            u = ca.mtimes((t["eta"] - 0.5 * t["s"]).T, self.node_w_t)    # sqrt(1 - s) - 1, no cancellation
+            u = self._to_stations((t["eta"] - 0.5 * t["s"]).T)          # sqrt(1 - s) - 1, no cancellation
             return ca.vertcat(u, self._rest(q))
         u = -0.5 * ca.mtimes(q.T, self._g_lin(q) if glq is None else glq)
         if self.remainder is not None:
             t = self.node_terms(q) if nodes is None else nodes
-            u = u + ca.mtimes(t["eta"].T, self.node_w_t)
+            u = u + self._to_stations(t["eta"].T)
         return ca.vertcat(u, self._rest(q))
 
     def rates(self, qd, gq):
@@ -476,7 +490,7 @@ class ModalProjection:
             s_dot = 2.0 * (a * ad + b * bd)
             # nodal: q_dot^T G q_dot = sum_k L_k (v'_dot_k^2 + w'_dot_k^2) joins the remainder's term
             extra = nodes["eta2"] * s_dot ** 2 + (2.0 * nodes["eta1"] - (1.0 if self.nodal else 0.0)) * (ad ** 2 + bd ** 2)
-            u = u + ca.mtimes(extra.T, self.node_w_t)
+            u = u + self._to_stations(extra.T)
         if qdd is None:
             return ca.vertcat(u, ca.MX.zeros(5, self.n) if isinstance(qd, ca.MX) else ca.SX.zeros(5, self.n))
         return ca.vertcat(u - ca.mtimes(qdd.T, gq), self._rest(qdd))
@@ -506,6 +520,31 @@ class ModalProjection:
         both = ca.vertcat(-gq.T, self.sh5)                 # rows: u of all stations, then rest
         perm = [s if k == 0 else self.n + 5 * s + (k - 1) for s in range(self.n) for k in range(6)]
         return both[perm, :]
+
+
+def _node_rule(weights: np.ndarray, element_weights: np.ndarray | None):
+    """The remainder's rule ``L`` (n stations x K nodes) as sparse factors ``(P, B, S)`` with ``L^T
+    = P + B S``: ``P`` (K, n) the partial elements' weights (the element holding each station),
+    ``B`` (K, E) each element's whole weights in its column, ``S`` (E, n) one where element ``e``
+    lies wholly inboard of station ``s``. A station then sums its own element's ``g`` nodes and
+    the whole elements' totals (computed once for all stations) instead of up to ``K`` nodes: the
+    same values, the sums in another order (issue #13; validation MC16). ``(L^T, None, None)``
+    without ``element_weights``."""
+    if element_weights is None:
+        return ca.DM(weights.T), None, None
+    whole = np.asarray(element_weights, float)
+    n_e, g = whole.shape
+    n, k = weights.shape
+    if k != n_e * g:
+        raise ValueError(f"node rule: {k} nodes, expected {n_e} elements x {g}")
+    blk = weights.reshape(n, n_e, g)
+    full = np.all(blk == whole[None, :, :], axis=2)                       # exact copies (axial_remainder)
+    part = np.where(full[:, :, None], 0.0, blk).reshape(n, k)
+    if not full.any():
+        return ca.sparsify(ca.DM(part.T)), None, None
+    cols = np.repeat(np.arange(n_e), g)
+    b = ca.DM(ca.Sparsity.triplet(k, n_e, list(range(k)), cols.tolist()), whole.ravel().tolist())
+    return ca.sparsify(ca.DM(part.T)), b, ca.sparsify(ca.DM(full.T.astype(float)))
 
 
 def block_diagonal(blocks, k: int, n: int, cols: int | None = None):
@@ -990,11 +1029,17 @@ class AxialRemainder:
     ----------
     weights : (n, K) integration weights from the root to each station [m]
     node_vp, node_wp : (K, M) lag and flap slope shapes at the nodes
+    element_weights : (E, g) array, optional
+        The whole elements' weights (``K = E g`` nodes, ``g`` per element, in element order): a
+        station's row of ``weights`` holds exactly these on every element wholly inboard of it.
+        With them the rule is applied factored (:class:`ModalProjection`); ``None``: as the
+        dense ``weights``.
     """
 
     weights: np.ndarray
     node_vp: np.ndarray
     node_wp: np.ndarray
+    element_weights: np.ndarray | None = None
 
 
 def axial_eta(s, derivative: int = 0):
@@ -1066,7 +1111,9 @@ def axial_remainder(modes, r_over_R, n_gauss: int = 6) -> AxialRemainder:
         weights[:, j * n_gauss:(j + 1) * n_gauss] = np.where((r > lo)[:, None], w_part, 0.0)
     nodes = (0.5 * (edges[1:, None] - edges[:-1, None]) * xg + 0.5 * (edges[1:, None] + edges[:-1, None])).ravel()
     f = modes.shapes(nodes / big_r)
-    return AxialRemainder(weights=weights, node_vp=np.asarray(f.v_r, float), node_wp=np.asarray(f.w_r, float))
+    whole = 0.5 * (edges[1:, None] - edges[:-1, None]) * wg                # (n_e, n_gauss): the rows `full` above
+    return AxialRemainder(weights=weights, node_vp=np.asarray(f.v_r, float), node_wp=np.asarray(f.w_r, float),
+                          element_weights=whole)
 
 
 def beam_points(modes, rotor, *, n_gauss: int | None = None, exact_foreshortening: bool = True) -> BeamPoints:

@@ -11,7 +11,9 @@
 - the nodal foreshortening (:class:`ModalProjection`'s quadratic part from the remainder's node
   rule) equals the form with the matrices ``G`` to round-off, and an inexact rule is refused;
 - the closed-form derivatives of the axial rows (``ModalProjection.rate_derivatives``, used by the
-  blade Jacobian) equal AD of them.
+  blade Jacobian) equal AD of them;
+- the remainder's node rule applied factored (a station's own element plus the whole elements'
+  totals) equals the dense weights, exactly as factors and to round-off in every quantity.
 """
 from __future__ import annotations
 
@@ -204,6 +206,48 @@ def test_axial_rate_derivatives_equal_ad(parts, which, size):
         quadratic.rate_derivatives({}, qdd)
     with pytest.raises(ValueError, match="nodal"):
         quadratic.load_hessian({}, lu)
+
+
+@pytest.mark.parametrize("which", ["points", "stations"])
+@pytest.mark.parametrize("size", [0.05, 2.0])
+def test_factored_node_rule_equals_the_dense_weights(parts, which, size):
+    """The factors of the remainder's rule (:func:`helisym.model.blade_dynamics._node_rule`:
+    ``L^T = P + B S``) hold the weights exactly -- every entry a copy, no product -- with fewer
+    nonzeros than ``L``; each station's row of ``P`` has one element's nodes. Every quantity of the
+    projection (``expand``, the axial rate derivatives, the load curvature) equals the dense rule's
+    (the same remainder without ``element_weights``) to 1e-14 of its largest entry: the sums run
+    in another order."""
+    from helisym.model.blade_dynamics import _node_rule
+
+    m, pts, pp, pa = parts
+    proj = pp if which == "points" else pa
+    rem = proj.remainder
+    n_e, g = rem.element_weights.shape
+    part, blocks, full = _node_rule(np.asarray(rem.weights), rem.element_weights)
+    rebuilt = np.array(ca.DM(part)) + np.array(ca.mtimes(blocks, full))
+    np.testing.assert_array_equal(rebuilt, np.asarray(rem.weights).T)
+    assert part.nnz() + blocks.nnz() + full.nnz() < np.count_nonzero(rem.weights)
+    per_station = np.array(ca.DM(part) != 0).reshape(n_e, g, -1).any(axis=1).sum(axis=0)
+    assert per_station.max() == 1
+    shapes = np.stack([pts.W, pts.Wp, pts.Wpp, pts.V, pts.Vp, pts.Vpp, pts.F, pts.Fp]) if which == "points" else None
+    if which == "stations":
+        st = aero_stations(m.aircraft.main_rotor, m.modes, 10, 3)
+        shapes, g_mat = st.shapes, st.G
+    else:
+        g_mat = pts.G
+    dense = ModalProjection(shapes, g_mat, dataclasses.replace(rem, element_weights=None))
+    assert dense._rule[1] is None
+    rng = np.random.default_rng(11)
+    q, qd, qdd = (ca.DM(size * 0.05 * rng.normal(size=proj.m)) for _ in range(3))
+    lu = ca.DM(rng.normal(size=(proj.n, 1)))
+    pairs = []
+    for p in (proj, dense):
+        nodes = p.node_terms(q, qd)
+        ex = p.expand(q, qd, qdd, nodes)
+        pairs.append({**ex, **p.rate_derivatives(nodes, qdd), "hessian": p.load_hessian(nodes, lu)})
+    for k, v in pairs[1].items():
+        ref, got = np.array(ca.evalf(v)), np.array(ca.evalf(pairs[0][k]))
+        assert np.max(np.abs(got - ref)) <= 1e-14 * max(np.max(np.abs(ref)), 1e-300), k
 
 
 def test_nodal_form_refuses_an_inexact_node_rule(parts):
