@@ -21,7 +21,8 @@ edge) and ``U_P = w_z``; ``alpha = atan2(U_P, U_T)`` over the full circle for th
 unsteady model is driven by ``alpha_u = atan2(U_P, |U_T|)`` (plunge, inflow and body motion
 included) and the pitch rate ``q = theta_dot_sec c / U``. The exact rate ``alpha_u_dot`` (the
 directional derivative of ``alpha_u`` along the motion: blade accelerations, body accelerations,
-inflow rates included, produced by AD) enters the deficit-state equations below, affinely; the
+inflow rates included; written in closed form from the section's angular velocity, checked
+against AD) enters the deficit-state equations below, affinely; the
 loads do not depend on it. The blade equations are therefore linear in ``q_ddot``, the body
 accelerations and every state derivative, and the assembled model solves that linear system
 exactly.
@@ -285,19 +286,50 @@ _KIN_SIZES = {"xi": 6, "xi_dot": 6, "xi_ddot": 6, "v0": 3, "w": 3, "v0_dot": 3, 
 N_RATE_SENS = 10
 
 
+#: Smoothing of ``|U_T|`` in the unsteady model's ``alpha_u`` [m/s] (:func:`_flow_angles`).
+_ALPHA_U_EPS = 1e-3
+
+
 def _flow_angles(u_t, u_p) -> dict:
     """Section speed, full-circle angle of attack and the unsteady model's ``alpha_u`` from the
     tangential and normal velocities (module docstring)."""
     return {"speed": ca.sqrt(u_t**2 + u_p**2 + 1e-6), "alpha": ca.atan2(u_p, u_t),
-            "alpha_u": ca.atan2(u_p, smooth_abs(u_t, 1e-3))}
+            "alpha_u": ca.atan2(u_p, smooth_abs(u_t, _ALPHA_U_EPS))}
+
+
+def _section_angular_velocity(c_sec, xi, xi_dot, theta_total, theta_dot):
+    """Angular velocity ``[p, q_y, r]`` (3,) of the deformed section relative to the rotating frame,
+    in section axes, for ``C = R_z(a) R_y(-b) R_x(c)`` (:func:`local_pose`; ``a = v'``, ``b = w'``, ``c
+    = theta_total + phi``): ``C^T C_dot = [omega]x`` with
+
+        omega = (c_dot + a_dot sin b,  a_dot cos b sin c - b_dot cos c,  a_dot cos b cos c + b_dot sin c),
+
+    the rates of the three rotations carried to section axes (the same vector as the curvature of
+    :func:`helisym.model.blade_dynamics._point_model`, in time instead of span). ``C[2, :] = (sin b,
+    cos b sin c, cos b cos c)`` supplies the products with ``cos b``. ``theta_dot`` is the rate of
+    ``theta_total`` (the twist is fixed)."""
+    c_ang = theta_total + xi[5]
+    sc, cc = ca.sin(c_ang), ca.cos(c_ang)
+    a_dot, b_dot, c_dot = xi_dot[3], xi_dot[4], theta_dot + xi_dot[5]
+    return ca.vertcat(c_dot + a_dot * c_sec[2, 0], a_dot * c_sec[2, 1] - b_dot * cc, a_dot * c_sec[2, 2] + b_dot * sc)
 
 
 def _kinematics(big_r: float, syms: dict, r, tw, cut: bool = False):
     """Angle of attack, speed and section frame at one station (rotating frame; module docstring).
 
-    ``alpha_u_dot`` is the exact rate of ``alpha_u`` along the motion (directional derivative of
-    every dependency along its rate input); ``g`` its sensitivity to the acceleration-level rates
-    (rows as :data:`N_RATE_SENS`): ``alpha_u_dot`` is affine in them.
+    ``alpha_u_dot`` is the exact rate of ``alpha_u`` along the motion (every dependency moving at
+    its rate input: blade, frame and inflow); ``g`` its sensitivity to the acceleration-level rates
+    (rows as :data:`N_RATE_SENS`): ``alpha_u_dot`` is affine in them. Both in closed form (issue
+    #13; validation MC17): with the air velocity ``V = v_air - v_pt`` in rotating axes, ``w_s = C^T
+    V`` in section axes and the section's angular velocity ``omega``
+    (:func:`_section_angular_velocity`), ``w_s_dot = -omega x w_s + C^T V_dot``; with ``gamma = d
+    alpha_u / d w_s`` and ``Gamma = C gamma``,
+
+        alpha_u_dot = g . [rho_ddot; v0_dot; w_dot; lam_dot] - gamma . (omega x w_s) - Gamma . (w x rho_dot),
+        g = [-Gamma; -Gamma; Gamma x rho; -Omega R Gamma_z]     (V = v_air - v0 - w x rho - rho_dot).
+
+    The pitch rate is ``omega_x`` plus the frame's rate about the section's spanwise axis,
+    ``C[:, 0] . w``.
 
     ``cut``: the station's loads depend on most inputs through four scalars, ``z = [u_t, u_p,
     pitch_rate, alpha_u_dot]``; the returned flow quantities are then functions of symbols ``z``
@@ -305,23 +337,31 @@ def _kinematics(big_r: float, syms: dict, r, tw, cut: bool = False):
     (:func:`_placeholder_jacobian`). The section frame and position stay expressions.
     """
     xi, xid, xidd = syms["xi"], syms["xi_dot"], syms["xi_ddot"]
-    rho_r, c_sec = local_pose(xi, r, syms["theta"] + tw)
+    theta_total = syms["theta"] + tw
+    rho_r, c_sec = local_pose(xi, r, theta_total)
     rho_dot = xid[0:3]
-    v_pt = syms["v0"] + ca.cross(syms["w"], rho_r) + rho_dot
+    w = syms["w"]
+    v_pt = syms["v0"] + ca.cross(w, rho_r) + rho_dot
     # Induced inflow down the shaft: -e_z of the rotating frame (the hub's z axis points down).
-    v_air = ca.vertcat(0, 0, -(syms["lam"] * syms["Omega"] * big_r))
+    inflow_scale = syms["Omega"] * big_r
+    v_air = ca.vertcat(0, 0, -(syms["lam"] * inflow_scale))
     w_s = ca.mtimes(c_sec.T, v_air - v_pt)                     # air velocity in section axes
     u_t, u_p = -w_s[1], w_s[2]
     flow = _flow_angles(u_t, u_p)
     speed, alpha, alpha_u = flow["speed"], flow["alpha"], flow["alpha_u"]
-    deps = ca.vertcat(xi, rho_dot, syms["theta"], syms["v0"], syms["w"], syms["lam"])
-    rates = ca.vertcat(xid, xidd[0:3], syms["theta_dot"], syms["v0_dot"], syms["w_dot"], syms["lam_dot"])
-    alpha_u_dot = ca.jtimes(alpha_u, deps, rates)
-    g = ca.jacobian(alpha_u, ca.vertcat(rho_dot, syms["v0"], syms["w"], syms["lam"])).T
+    # d alpha_u / d w_s for alpha_u = atan2(u_p, S), S = smooth_abs(u_t) (_flow_angles)
+    s_abs = smooth_abs(u_t, _ALPHA_U_EPS)
+    den = s_abs * s_abs + u_p * u_p
+    gamma = ca.vertcat(0, u_p * (u_t / s_abs) / den, s_abs / den)
+    big_gamma = ca.mtimes(c_sec, gamma)                           # d alpha_u / d V
+    g = ca.vertcat(-big_gamma, -big_gamma, ca.cross(big_gamma, rho_r), -inflow_scale * big_gamma[2])
+    omega = _section_angular_velocity(c_sec, xi, xid, theta_total, syms["theta_dot"])
+    rates = ca.vertcat(xidd[0:3], syms["v0_dot"], syms["w_dot"], syms["lam_dot"])
+    alpha_u_dot = (ca.dot(g, rates) - ca.dot(gamma, ca.cross(omega, w_s))
+                   - ca.dot(big_gamma, ca.cross(w, rho_dot)))
     # Pitch rate of the section (nose up positive): the spanwise component, in section axes, of
-    # the section's angular velocity, frame rotation plus the rate of C (elastic motion, pitch).
-    c_dot = ca.jtimes(c_sec, ca.vertcat(xi, syms["theta"]), ca.vertcat(xid, syms["theta_dot"]))
-    omega_sec = ca.mtimes(c_sec.T, syms["w"])[0] + ca.mtimes(c_sec.T, c_dot)[2, 1]
+    # the section's angular velocity, frame rotation plus the elastic motion and pitch.
+    omega_sec = ca.dot(c_sec[:, 0], w) + omega[0]
     out = {"rho": rho_r, "C": c_sec, "speed": speed, "alpha": alpha, "alpha_u": alpha_u,
            "alpha_u_dot": alpha_u_dot, "g": g, "u_t": u_t, "u_p": u_p, "pitch_rate": omega_sec}
     if cut:

@@ -13,7 +13,9 @@
 - the closed-form derivatives of the axial rows (``ModalProjection.rate_derivatives``, used by the
   blade Jacobian) equal AD of them;
 - the remainder's node rule applied factored (a station's own element plus the whole elements'
-  totals) equals the dense weights, exactly as factors and to round-off in every quantity.
+  totals) equals the dense weights, exactly as factors and to round-off in every quantity;
+- the station kinematics' rates in closed form (``alpha_u_dot``, its rate sensitivity ``g``, the
+  pitch rate) equal their definitions by AD.
 """
 from __future__ import annotations
 
@@ -425,3 +427,49 @@ def test_station_jacobians_through_the_flow_quantities_equal_ad(kind, sections):
     for k in ("y", "J_loc", "J_sh_T"):
         x, y = np.array(ca.densify(b[k])), np.array(ca.densify(a[k]))
         assert np.max(np.abs(x - y)) <= 1e-12 * max(1.0, np.max(np.abs(y))), k
+
+
+def test_station_kinematics_rates_in_closed_form_equal_ad():
+    """``rotor._kinematics`` gives ``alpha_u_dot``, ``g`` and the pitch rate in closed form (the
+    section's angular velocity, ``w_s_dot = -omega x w_s + C^T V_dot``). They equal their
+    definitions by AD -- the directional derivative of ``alpha_u`` along every rate input
+    (``jtimes``), its Jacobian with respect to ``[rho_dot, v0, w, lam]``, and ``(C^T w)_x + (C^T
+    C_dot)[2, 1]`` with ``C_dot`` by AD -- at 400 random stations whose angles of attack span the
+    circle (forward and reverse flow, ``U_T`` near zero, slopes up to 0.6 rad) to 1e-12 of each
+    quantity's scale. The cut form (``cut=True``) carries the same expressions."""
+    from helisym.model import rotor
+
+    big_r = 8.18
+    syms = rotor._kin_symbols()
+    r, tw = ca.SX.sym("r"), ca.SX.sym("tw")
+    k = rotor._kinematics(big_r, syms, r, tw)
+    xi, xid, xidd = syms["xi"], syms["xi_dot"], syms["xi_ddot"]
+    deps = ca.vertcat(xi, xid[0:3], syms["theta"], syms["v0"], syms["w"], syms["lam"])
+    rates = ca.vertcat(xid, xidd[0:3], syms["theta_dot"], syms["v0_dot"], syms["w_dot"], syms["lam_dot"])
+    c_sec = k["C"]
+    c_dot = ca.jtimes(c_sec, ca.vertcat(xi, syms["theta"]), ca.vertcat(xid, syms["theta_dot"]))
+    ad = {"alpha_u_dot": ca.jtimes(k["alpha_u"], deps, rates),
+          "g": ca.jacobian(k["alpha_u"], ca.vertcat(xid[0:3], syms["v0"], syms["w"], syms["lam"])).T,
+          "pitch_rate": ca.mtimes(c_sec.T, syms["w"])[0] + ca.mtimes(c_sec.T, c_dot)[2, 1]}
+    ins = [syms[n] for n in rotor._KIN_INPUTS] + [r, tw]
+    names = list(ad)
+    closed = ca.Function("closed", ins, [k[n] for n in names])
+    by_ad = ca.Function("ad", ins, [ad[n] for n in names])
+    cut = rotor._kinematics(big_r, rotor._kin_symbols(), r, tw, cut=True)
+    assert cut["cut"][1].size1() == 4
+    rng = np.random.default_rng(21)
+    n = 400
+    vals = {name: rng.normal(size=(sym.numel(), n)) for name, sym in syms.items()}
+    vals["xi"][3:5] *= 0.3                                  # lag and flap slopes, up to ~0.6 rad
+    heading = rng.uniform(-np.pi, np.pi, n)                 # the section's flow over the full circle
+    vals["v0"] = np.vstack([rng.normal(size=n), 150.0 * np.cos(heading), 60.0 * np.sin(heading)])
+    vals["v0"][1, :8] = 1e-4 * rng.normal(size=8)           # U_T near zero
+    vals["w"] = np.vstack([0.1 * rng.normal(size=n), 0.1 * rng.normal(size=n), 27.0 + rng.normal(size=n)])
+    vals["Omega"] = np.full((1, n), 27.0)
+    args = [vals[name] for name in rotor._KIN_INPUTS] + [rng.uniform(1.0, 8.0, (1, n)), 0.3 * rng.normal(size=(1, n))]
+    got = closed.map(n)(*args)
+    ref = by_ad.map(n)(*args)
+    for name, a, b in zip(names, got, ref):
+        a, b = np.array(a), np.array(b)
+        scale = np.maximum(np.max(np.abs(b), axis=0), 1.0)
+        assert np.all(np.max(np.abs(a - b), axis=0) <= 1e-12 * scale), name
