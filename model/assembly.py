@@ -49,6 +49,7 @@ from helisym.model.inflow import build_inflow
 from helisym.model.layout import Block, Layout
 from helisym.model.mbc import coleman, coleman_derivative, mbc_names
 from helisym.model.rigid_body import euler_rates, gravity_body, inertial_load
+from helisym.model.symbolic import sum_of_products
 from helisym.model import cache as _cache
 from helisym.model import validate as _validate
 from helisym.model.rotor import (AERO_MODELS, BladeFunctions, aero_stations, build_blade_functions, jacobian_split,
@@ -844,8 +845,9 @@ class _Assembly:
         bo = bj.map(nb, "serial")(*rows)
         bd = block_diagonal(bo[1], n_b, nb, n_beta)
         pw, pz, pb = (c + v for c, v in zip(post_c, post(ym, um, tm, pm, zm, bo[0])))
-        r_w = pw + ca.mtimes(pb, ca.mtimes(bd, jbw))
-        r_z = pz + ca.mtimes(pb, ca.mtimes(bd, jbz))
+        # the product accumulated into the pattern of the sum (no projections for the "+")
+        r_w = sum_of_products(pw, [(pb, ca.mtimes(bd, jbw))])
+        r_z = sum_of_products(pz, [(pb, ca.mtimes(bd, jbz))])
         outs, onames = [r_w, r_z], ["dr_dw", "dr_dz"]
         if self.unsteady:
             # The unsteady rows of dr/dz as factors (rotor._Blade._unsteady_rate_factors): the
@@ -951,10 +953,7 @@ class _Assembly:
                 return acc
             k1, a_u = factors
             gain = ca.mtimes(scatter, block_diagonal(k1, 8, k1.size2(), 1))      # (n, n_u N): -S BD(K1)
-            ad = ca.mtimes(a_u, d)
-            # mac accumulates into its third argument's pattern: that of the sum
-            pattern = acc.sparsity().unite(ca.mtimes(gain.sparsity(), ad.sparsity()))
-            return ca.mac(gain, ad, ca.project(acc, pattern))
+            return sum_of_products(acc, [(gain, ca.mtimes(a_u, d))])
 
         return dydot_dw
 

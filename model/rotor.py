@@ -98,7 +98,7 @@ from helisym.model import unsteady_airfoil as _ua
 from helisym.model.blade_dynamics import (BeamPoints, ModalProjection, block_diagonal, build_point_kernels, modal_mass,
                                           axial_remainder, foreshortening, frame_terms, hub_frame, hub_load_map, hub_loads,
                                           local_pose, root_loads)
-from helisym.model.symbolic import smooth_abs, smooth_step, smootherstep
+from helisym.model.symbolic import smooth_abs, smooth_step, smootherstep, sum_of_products
 
 __all__ = ["AeroStations", "BladeFunctions", "aero_stations", "spline_matrix", "build_blade", "build_blade_functions",
            "affine_blade", "jacobian_split", "pitch_at_azimuth", "AERO_MODELS", "RATE_INPUTS", "AFFINE_OUTPUTS"]
@@ -1127,7 +1127,7 @@ class _Blade:
         pj = [c + v for c, v in zip(post_c, post_jac(beta_mx, *yvals))]
         kernel_out = {key: self._unstack(key, yvals[i], fams[i][3], n_of[key]) for i, (key, *_r) in enumerate(fams)}
         b_val = self.post(mx, pre_mx, kernel_out, affine=False)
-        jac = pj[0]
+        products = []
         if post_keys:
             # the axial loads, as in post()
             axial = {"P": kernel_out["P"]["l9"][0, :], "A": kernel_out["A"]["L"][0, :] * self.weight.T}
@@ -1136,9 +1136,11 @@ class _Blade:
             q0 = _beta_offsets(sizes)["q"]
             rows = ca.DM(ca.Sparsity.triplet(n_b, m, list(range(m)), list(range(m))), 1.0)      # the residual rows
             cols = ca.DM(ca.Sparsity.triplet(m, n_beta, list(range(m)), list(range(q0, q0 + m))), 1.0)  # q
-            jac = jac + ca.mtimes(rows, ca.mtimes(hess, cols))
+            products.append((rows, ca.mtimes(hess, cols)))
         for (bd, vs, jxl, jxs), jby in zip(parts, pj[1:]):
-            jac = jac + ca.mtimes(ca.mtimes(jby, bd), jxl) + ca.mtimes(ca.mtimes(jby, vs), jxs)
+            products += [(ca.mtimes(jby, bd), jxl), (ca.mtimes(jby, vs), jxs)]
+        # the terms accumulated into the pattern of the whole sum (no projections per "+")
+        jac = sum_of_products(pj[0], products)
         outs, onames = [ca.vertcat(*[b_val[k] for k in AFFINE_OUTPUTS]), jac], ["B", "dB"]
         if self.unsteady:
             outs, onames = outs + list(factors), onames + ["K1", "dalpha_u_dot"]

@@ -19,12 +19,40 @@ __all__ = [
     "smooth_abs", "smooth_sign", "smooth_max", "smooth_min", "smooth_step", "blend",
     "safe_sqrt", "safe_norm", "safe_atan2", "table_1d", "table_2d", "is_symbolic",
     "smootherstep", "soft_floor", "soft_ceiling", "pchip_coefficients", "table_pchip",
+    "sum_of_products",
 ]
 
 
 def is_symbolic(*xs) -> bool:
     """True if any argument is a CasADi SX or MX expression."""
     return any(isinstance(x, (ca.SX, ca.MX)) for x in xs)
+
+
+def sum_of_products(base, products):
+    """``base + sum_k a_k b_k`` (MX or SX) accumulated in place: each product added by
+    ``ca.mac`` into one matrix with the pattern of the whole sum (the union of ``base``'s and the
+    products' patterns, computed once).
+
+    The same value as adding the terms one by one (round-off apart: the sums run in another
+    order), without the copies of that form: there every ``+`` of two sparse matrices of different
+    patterns projects both onto their union, and every product starts from a zero matrix of its own
+    pattern (issue #13: the last sums of the structured Jacobians' chain rules).
+
+    Parameters
+    ----------
+    base : MX or SX
+        The first term; its shape is the result's.
+    products : iterable of (a, b)
+        Factors with ``a b`` of ``base``'s shape.
+    """
+    products = list(products)
+    pattern = base.sparsity()
+    for a, b in products:
+        pattern = pattern.unite(ca.mtimes(a.sparsity(), b.sparsity()))
+    acc = ca.project(base, pattern)
+    for a, b in products:
+        acc = ca.mac(a, b, acc)
+    return acc
 
 
 def smooth_abs(x, eps: float = 1e-6):

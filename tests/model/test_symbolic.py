@@ -62,3 +62,27 @@ def test_table_2d_orientation():
             assert float(t(ca.vertcat(x1[i], x2[j]))) == pytest.approx(v[i, j], abs=1e-12)
     with pytest.raises(ValueError, match="shape"):
         s.table_2d("t", x1, x2, v.T)
+
+
+@pytest.mark.parametrize("kind", [ca.SX, ca.MX])
+def test_sum_of_products_equals_the_plain_sum(kind):
+    """``sum_of_products(base, [(a_k, b_k)])`` equals ``base + sum_k a_k b_k`` to round-off, with
+    the union of the terms' patterns (no more, no less), for sparse factors whose products reach
+    outside ``base``'s pattern and for a product inside it."""
+    from helisym.model.symbolic import sum_of_products
+
+    rng = np.random.default_rng(4)
+
+    def sparse(m, n, density):
+        return ca.DM(ca.Sparsity.triplet(m, n, *np.nonzero(rng.random((m, n)) < density)), 1.0)
+
+    pats = [sparse(7, 6, 0.3), sparse(7, 4, 0.4), sparse(4, 6, 0.4), sparse(7, 3, 0.5), sparse(3, 6, 0.5)]
+    syms = [kind.sym(f"x{i}", p.sparsity()) for i, p in enumerate(pats)]
+    base, a1, b1, a2, b2 = syms
+    got = sum_of_products(base, [(a1, b1), (a2, b2), (a1, ca.DM(ca.Sparsity.triplet(4, 6, [0], [0]), 2.0))])
+    ref = base + ca.mtimes(a1, b1) + ca.mtimes(a2, b2) + 2.0 * ca.mtimes(a1[:, 0], ca.DM(ca.Sparsity.triplet(1, 6, [0], [0]), 1.0))
+    assert got.sparsity() == ref.sparsity()
+    fn = ca.Function("f", syms, [got, ref])
+    vals = [rng.normal(size=p.nnz()) for p in pats]
+    g, r = (np.array(ca.DM(v)) for v in fn(*[ca.DM(p.sparsity(), v) for p, v in zip(pats, vals)]))
+    np.testing.assert_allclose(g, r, rtol=0, atol=1e-14 * np.max(np.abs(r)))
