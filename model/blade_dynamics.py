@@ -632,6 +632,48 @@ def hub_loads(t_br, r_hub_b, force_r, moment_r):
     return f_b, ca.cross(r_hub, f_b) + ca.mtimes(t_br, moment_r)
 
 
+_E = [ca.DM([1.0, 0.0, 0.0]), ca.DM([0.0, 1.0, 0.0]), ca.DM([0.0, 0.0, 1.0])]
+
+
+def _section_rates(xi, xid, xidd, theta_total, c_sec):
+    """The section's angular velocity ``omega`` and acceleration ``omega_dot`` (3 each) relative to
+    the rotating frame, in section axes, for ``C = R_z(a) R_y(-b) R_x(c)`` (:func:`local_pose`: ``a
+    = v'``, ``b = w'``, ``c = theta_total + phi``, the pitch held fixed as in the point's
+    kinematics): ``C^T C_dot = [omega]x`` with
+
+        omega = (c_dot + a_dot sin b,  a_dot cos b sin c - b_dot cos c,  a_dot cos b cos c + b_dot sin c),
+
+    and ``omega_dot`` its time derivative (the slopes' and torsion's accelerations from ``xi_ddot``).
+    ``C[2, :] = (sin b, cos b sin c, cos b cos c)``."""
+    a_d, b_d, c_d = xid[3], xid[4], xid[5]
+    a_dd, b_dd, c_dd = xidd[3], xidd[4], xidd[5]
+    c_ang = theta_total + xi[5]
+    sc, cc = ca.sin(c_ang), ca.cos(c_ang)
+    sb, cb = c_sec[2, 0], ca.cos(-xi[4])
+    cbsc, cbcc = c_sec[2, 1], c_sec[2, 2]
+    omega = ca.vertcat(c_d + a_d * sb, a_d * cbsc - b_d * cc, a_d * cbcc + b_d * sc)
+    # d/dt (cos b sin c) = -sin b b_dot sin c + cos b cos c c_dot, and so on
+    d_cbsc = -sb * b_d * sc + cbcc * c_d
+    d_cbcc = -sb * b_d * cc - cbsc * c_d
+    omega_dot = ca.vertcat(c_dd + a_dd * sb + a_d * b_d * cb,
+                           a_dd * cbsc + a_d * d_cbsc - b_dd * cc + b_d * sc * c_d,
+                           a_dd * cbcc + a_d * d_cbcc + b_dd * sc + b_d * cc * c_d)
+    return omega, omega_dot
+
+
+def _pose_virtual_work(xi, c_sec, s_blocks):
+    """``X6^T [s_0; s_1; s_2; s_3]`` (6,) with ``X6 = d [rho0; C e_1; C e_2; C e_3] / d xi``: the
+    generalized forces on ``xi = [u, v, w, v', w', phi]`` of the 3-vectors ``s_0`` (at the
+    elastic-axis point) and ``s_i`` (on the section's axes ``C e_i``). With ``M = sum_i C e_i x
+    s_i``, the rotations' derivatives ``dC/da = [e_z]x C``, ``dC/db = -[R_z(a) e_y]x C``, ``dC/dc
+    = [C e_1]x C`` give ``(M_z, -(R_z(a) e_y) . M, (C e_1) . M)`` for the slopes and the torsion
+    (a triple product per column, in place of the 12 x 6 Jacobian)."""
+    a = xi[3]
+    mom = sum(ca.cross(c_sec[:, i], s_blocks[i + 1]) for i in range(3))
+    rz_ey = ca.vertcat(-ca.sin(a), ca.cos(a), 0)
+    return ca.vertcat(s_blocks[0], mom[2], -ca.dot(rz_ey, mom), ca.dot(c_sec[:, 0], mom))
+
+
 def _point_model():
     """Symbols and expressions of one spanwise point, in the rotating frame and local coordinates.
 
@@ -662,15 +704,13 @@ def _point_model():
     # derivatives. Sums over the section's mass then need only the moment matrix
     # S = int [1, s]^T [1, s] dm (mass, first and second moments) -- exact for a rigid section,
     # and the same inertia the four-point representation of the modal analysis' split gives.
-    x12 = ca.vertcat(rho0, c_sec[:, 0], c_sec[:, 1], c_sec[:, 2])
-    x6 = ca.jacobian(x12, xi)                                             # (12, 6)
-    x12_dot = ca.mtimes(x6, xid)
-    x12_ddot = ca.jtimes(x12_dot, xi, xid) + ca.mtimes(x6, xidd)
-
-    def blocks(v):
-        return [v[3 * i: 3 * i + 3] for i in range(4)]
-
-    xb, xdb, xddb = blocks(x12), blocks(x12_dot), blocks(x12_ddot)
+    # The rates of C from the section's angular velocity (rotation sequence written out, issue
+    # #13; validation MC19): C_dot = C [omega]x, C_ddot = C ([omega_dot]x + [omega]x^2).
+    omega, omega_dot = _section_rates(xi, xid, xidd, theta_pt, c_sec)
+    xb = [rho0] + [c_sec[:, i] for i in range(3)]
+    xdb = [xid[0:3]] + [ca.mtimes(c_sec, ca.cross(omega, _E[i])) for i in range(3)]
+    xddb = [xidd[0:3]] + [ca.mtimes(c_sec, ca.cross(omega_dot, _E[i]) + ca.cross(omega, ca.cross(omega, _E[i])))
+                          for i in range(3)]
     # Acceleration (less gravity) and velocity "12-vectors" in the rotating frame: the frame terms
     # act block by block; the hub centre's motion enters the position block only.
     acc_blk = [2.0 * ca.cross(w, xdb[i]) + xddb[i] + ca.cross(alpha, xb[i]) + ca.cross(w, ca.cross(w, xb[i]))
@@ -690,7 +730,7 @@ def _point_model():
     # Generalized inertia-and-weight force -sum m J^T (a - g) = -J12^T (S kron I3) A with
     # J12 = X6 B: local loads -X6^T (S kron I3) A; the load on the hub -sum m (a - g) and its
     # moment about the hub centre.
-    l6 = -ca.mtimes(x6.T, ca.vertcat(*sa))
+    l6 = -_pose_virtual_work(xi, c_sec, sa)
     force = -sa[0]
     moment = -(ca.cross(xb[0], sa[0]) + ca.cross(xb[2], sa[2]) + ca.cross(xb[3], sa[3]))
 
@@ -916,7 +956,10 @@ def build_point_kernels(points: BeamPoints, *, name: str = "blade") -> PointKern
     jac = ca.jacobian(loads, ca.vertcat(*[e[k] for k in POINT_RATES]))
     # The section's generalized inertia is symmetric: d[force; moment]/d xi_ddot = D_lr^T, so the
     # kernel returns D_ll, D_lr^T (which serves as D_fl) and D_fr.
-    blocks = [jac[0:6, 0:6], jac[0:6, 6:12].T, jac[6:12, 6:12]]
+    # D_ll's pattern made symmetric (its values are: the inertia is symmetric): with a mass-centre
+    # offset the closed-form rates leave an entry whose terms cancel structurally on one side only
+    d_ll = jac[0:6, 0:6]
+    blocks = [ca.project(d_ll, d_ll.sparsity() + d_ll.sparsity().T), jac[0:6, 6:12].T, jac[6:12, 6:12]]
     at_zero_rates = ca.substitute([e[k] for k in outs] + blocks, [e["xi_ddot"][1:6]], [ca.SX.zeros(5)])
     affine = ca.Function(f"{name}_point_affine", [e[k] for k in _POINT_INPUTS], ca.cse(at_zero_rates),
                          list(_POINT_INPUTS), outs + ["D_ll", "D_lr_T", "D_fr"])

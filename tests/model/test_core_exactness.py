@@ -15,7 +15,9 @@
 - the remainder's node rule applied factored (a station's own element plus the whole elements'
   totals) equals the dense weights, exactly as factors and to round-off in every quantity;
 - the station kinematics' rates in closed form (``alpha_u_dot``, its rate sensitivity ``g``, the
-  pitch rate) equal their definitions by AD.
+  pitch rate) equal their definitions by AD;
+- the point kernel's section rates and virtual work in closed form (``C_dot``, ``C_ddot`` from the
+  section's angular velocity, ``X6^T s`` by triple products) equal AD of the pose.
 """
 from __future__ import annotations
 
@@ -473,3 +475,37 @@ def test_station_kinematics_rates_in_closed_form_equal_ad():
         a, b = np.array(a), np.array(b)
         scale = np.maximum(np.max(np.abs(b), axis=0), 1.0)
         assert np.all(np.max(np.abs(a - b), axis=0) <= 1e-12 * scale), name
+
+
+def test_point_rates_and_virtual_work_in_closed_form_equal_ad():
+    """The point kernel's section kinematics (``blade_dynamics._section_rates``: ``C_dot = C
+    [omega]x``, ``C_ddot = C ([omega_dot]x + [omega]x^2)``; ``_pose_virtual_work``: ``X6^T s``
+    from ``M = sum_i C e_i x s_i``) equal AD of the pose ``X = [rho0; C e_1; C e_2; C e_3]``
+    (``X_dot = X6 xi_dot``, ``X_ddot = d(X6 xi_dot)/d xi xi_dot + X6 xi_ddot``, ``X6^T s``) at
+    300 random poses with slopes to 1 rad, to 1e-13 of each quantity's scale."""
+    from helisym.model.blade_dynamics import _E, _pose_virtual_work, _section_rates, local_pose
+
+    xi, xid, xidd = (ca.SX.sym(n, 6) for n in ("xi", "xi_dot", "xi_ddot"))
+    r, th = ca.SX.sym("r"), ca.SX.sym("theta")
+    s_blocks = [ca.SX.sym(f"s{i}", 3) for i in range(4)]
+    rho0, c_sec = local_pose(xi, r, th)
+    x12 = ca.vertcat(rho0, c_sec[:, 0], c_sec[:, 1], c_sec[:, 2])
+    x6 = ca.jacobian(x12, xi)
+    x_dot = ca.mtimes(x6, xid)
+    x_ddot = ca.jtimes(x_dot, xi, xid) + ca.mtimes(x6, xidd)
+    vw_ad = ca.mtimes(x6.T, ca.vertcat(*s_blocks))
+    omega, omega_dot = _section_rates(xi, xid, xidd, th, c_sec)
+    c_dot = ca.vertcat(xid[0:3], *[ca.mtimes(c_sec, ca.cross(omega, _E[i])) for i in range(3)])
+    c_ddot = ca.vertcat(xidd[0:3], *[ca.mtimes(c_sec, ca.cross(omega_dot, _E[i]) + ca.cross(omega, ca.cross(omega, _E[i])))
+                                     for i in range(3)])
+    ins = [xi, xid, xidd, r, th, *s_blocks]
+    fn = ca.Function("f", ins, [x_dot, c_dot, x_ddot, c_ddot, vw_ad, _pose_virtual_work(xi, c_sec, s_blocks)])
+    rng = np.random.default_rng(31)
+    n = 300
+    vals = [rng.normal(size=(6, n)), 3.0 * rng.normal(size=(6, n)), 10.0 * rng.normal(size=(6, n)),
+            rng.uniform(1.0, 8.0, (1, n)), rng.uniform(-0.5, 0.5, (1, n))] + [rng.normal(size=(3, n)) for _ in range(4)]
+    vals[0][3:5] = rng.uniform(-1.0, 1.0, (2, n))            # lag and flap slopes
+    out = [np.array(v) for v in fn.map(n)(*vals)]
+    for name, ad, closed in (("X_dot", out[0], out[1]), ("X_ddot", out[2], out[3]), ("X6^T s", out[4], out[5])):
+        scale = np.maximum(np.max(np.abs(ad), axis=0), 1.0)
+        assert np.all(np.max(np.abs(ad - closed), axis=0) <= 1e-13 * scale), name
