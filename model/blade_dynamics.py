@@ -75,7 +75,7 @@ import numpy as np
 
 __all__ = ["AxialRemainder", "axial_eta", "axial_remainder", "BeamPoints", "PointKernels", "POINT_RATES", "beam_points", "foreshortening", "build_blade_dynamics",
            "build_point_kernels", "block_diagonal", "modal_mass", "PointInertia", "frame_terms", "hub_frame", "hub_load_map", "hub_loads",
-           "local_pose", "ModalProjection", "root_loads", "rotating_to_hub", "section_pose"]
+           "local_pose", "ModalProjection", "root_loads", "rotating_to_hub", "section_pose", "section_rates"]
 
 
 @dataclass(frozen=True)
@@ -635,23 +635,38 @@ def hub_loads(t_br, r_hub_b, force_r, moment_r):
 _E = [ca.DM([1.0, 0.0, 0.0]), ca.DM([0.0, 1.0, 0.0]), ca.DM([0.0, 0.0, 1.0])]
 
 
-def _section_rates(xi, xid, xidd, theta_total, c_sec):
-    """The section's angular velocity ``omega`` and acceleration ``omega_dot`` (3 each) relative to
-    the rotating frame, in section axes, for ``C = R_z(a) R_y(-b) R_x(c)`` (:func:`local_pose`: ``a
-    = v'``, ``b = w'``, ``c = theta_total + phi``, the pitch held fixed as in the point's
-    kinematics): ``C^T C_dot = [omega]x`` with
+def section_rates(xi, xi_dot, theta_total, c_sec, theta_dot=0.0, xi_ddot=None):
+    """The section's angular velocity ``omega`` (3,) relative to the rotating frame, in section
+    axes, and its rate ``omega_dot``, for ``C = R_z(a) R_y(-b) R_x(c)`` (:func:`local_pose`: ``a =
+    v'``, ``b = w'``, ``c = theta_total + phi``): ``C^T C_dot = [omega]x`` with
 
         omega = (c_dot + a_dot sin b,  a_dot cos b sin c - b_dot cos c,  a_dot cos b cos c + b_dot sin c),
 
-    and ``omega_dot`` its time derivative (the slopes' and torsion's accelerations from ``xi_ddot``).
-    ``C[2, :] = (sin b, cos b sin c, cos b cos c)``."""
-    a_d, b_d, c_d = xid[3], xid[4], xid[5]
-    a_dd, b_dd, c_dd = xidd[3], xidd[4], xidd[5]
+    the rates of the three rotations carried to section axes (the curvature of
+    :func:`_point_model` is the same vector in span instead of time). ``C[2, :] = (sin b, cos b
+    sin c, cos b cos c)`` supplies the products with ``cos b``.
+
+    Parameters
+    ----------
+    xi, xi_dot : (6,) local deflections and their rates; theta_total : pitch plus twist [rad];
+    c_sec : (3, 3) the section's rotation (:func:`local_pose` of ``xi``, ``theta_total``);
+    theta_dot : rate of ``theta_total`` [rad/s] (the twist is fixed; 0: the pitch held, as in
+    the point kernel); xi_ddot : (6,), optional: the accelerations, for ``omega_dot`` (with the
+    pitch held).
+
+    Returns
+    -------
+    (omega, omega_dot) : ``omega_dot`` None without ``xi_ddot``.
+    """
+    a_d, b_d, c_d = xi_dot[3], xi_dot[4], theta_dot + xi_dot[5]
     c_ang = theta_total + xi[5]
     sc, cc = ca.sin(c_ang), ca.cos(c_ang)
-    sb, cb = c_sec[2, 0], ca.cos(-xi[4])
-    cbsc, cbcc = c_sec[2, 1], c_sec[2, 2]
+    sb, cbsc, cbcc = c_sec[2, 0], c_sec[2, 1], c_sec[2, 2]
     omega = ca.vertcat(c_d + a_d * sb, a_d * cbsc - b_d * cc, a_d * cbcc + b_d * sc)
+    if xi_ddot is None:
+        return omega, None
+    a_dd, b_dd, c_dd = xi_ddot[3], xi_ddot[4], xi_ddot[5]
+    cb = ca.cos(-xi[4])                                               # as in local_pose's R_y(-b)
     # d/dt (cos b sin c) = -sin b b_dot sin c + cos b cos c c_dot, and so on
     d_cbsc = -sb * b_d * sc + cbcc * c_d
     d_cbcc = -sb * b_d * cc - cbsc * c_d
@@ -706,7 +721,7 @@ def _point_model():
     # and the same inertia the four-point representation of the modal analysis' split gives.
     # The rates of C from the section's angular velocity (rotation sequence written out, issue
     # #13; validation MC19): C_dot = C [omega]x, C_ddot = C ([omega_dot]x + [omega]x^2).
-    omega, omega_dot = _section_rates(xi, xid, xidd, theta_pt, c_sec)
+    omega, omega_dot = section_rates(xi, xid, theta_pt, c_sec, xi_ddot=xidd)
     xb = [rho0] + [c_sec[:, i] for i in range(3)]
     xdb = [xid[0:3]] + [ca.mtimes(c_sec, ca.cross(omega, _E[i])) for i in range(3)]
     xddb = [xidd[0:3]] + [ca.mtimes(c_sec, ca.cross(omega_dot, _E[i]) + ca.cross(omega, ca.cross(omega, _E[i])))

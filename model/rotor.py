@@ -97,7 +97,7 @@ from helisym.model import airfoil as _airfoil
 from helisym.model import unsteady_airfoil as _ua
 from helisym.model.blade_dynamics import (BeamPoints, ModalProjection, block_diagonal, build_point_kernels, modal_mass,
                                           axial_remainder, foreshortening, frame_terms, hub_frame, hub_load_map, hub_loads,
-                                          local_pose, root_loads)
+                                          local_pose, root_loads, section_rates)
 from helisym.model.symbolic import smooth_abs, smooth_step, smootherstep, sum_of_products
 
 __all__ = ["AeroStations", "BladeFunctions", "aero_stations", "spline_matrix", "build_blade", "build_blade_functions",
@@ -297,23 +297,6 @@ def _flow_angles(u_t, u_p) -> dict:
             "alpha_u": ca.atan2(u_p, smooth_abs(u_t, _ALPHA_U_EPS))}
 
 
-def _section_angular_velocity(c_sec, xi, xi_dot, theta_total, theta_dot):
-    """Angular velocity ``[p, q_y, r]`` (3,) of the deformed section relative to the rotating frame,
-    in section axes, for ``C = R_z(a) R_y(-b) R_x(c)`` (:func:`local_pose`; ``a = v'``, ``b = w'``, ``c
-    = theta_total + phi``): ``C^T C_dot = [omega]x`` with
-
-        omega = (c_dot + a_dot sin b,  a_dot cos b sin c - b_dot cos c,  a_dot cos b cos c + b_dot sin c),
-
-    the rates of the three rotations carried to section axes (the same vector as the curvature of
-    :func:`helisym.model.blade_dynamics._point_model`, in time instead of span). ``C[2, :] = (sin b,
-    cos b sin c, cos b cos c)`` supplies the products with ``cos b``. ``theta_dot`` is the rate of
-    ``theta_total`` (the twist is fixed)."""
-    c_ang = theta_total + xi[5]
-    sc, cc = ca.sin(c_ang), ca.cos(c_ang)
-    a_dot, b_dot, c_dot = xi_dot[3], xi_dot[4], theta_dot + xi_dot[5]
-    return ca.vertcat(c_dot + a_dot * c_sec[2, 0], a_dot * c_sec[2, 1] - b_dot * cc, a_dot * c_sec[2, 2] + b_dot * sc)
-
-
 def _kinematics(big_r: float, syms: dict, r, tw, cut: bool = False):
     """Angle of attack, speed and section frame at one station (rotating frame; module docstring).
 
@@ -322,7 +305,7 @@ def _kinematics(big_r: float, syms: dict, r, tw, cut: bool = False):
     (rows as :data:`N_RATE_SENS`): ``alpha_u_dot`` is affine in them. Both in closed form (issue
     #13; validation MC17): with the air velocity ``V = v_air - v_pt`` in rotating axes, ``w_s = C^T
     V`` in section axes and the section's angular velocity ``omega``
-    (:func:`_section_angular_velocity`), ``w_s_dot = -omega x w_s + C^T V_dot``; with ``gamma = d
+    (:func:`helisym.model.blade_dynamics.section_rates`), ``w_s_dot = -omega x w_s + C^T V_dot``; with ``gamma = d
     alpha_u / d w_s`` and ``Gamma = C gamma``,
 
         alpha_u_dot = g . [rho_ddot; v0_dot; w_dot; lam_dot] - gamma . (omega x w_s) - Gamma . (w x rho_dot),
@@ -355,7 +338,7 @@ def _kinematics(big_r: float, syms: dict, r, tw, cut: bool = False):
     gamma = ca.vertcat(0, u_p * (u_t / s_abs) / den, s_abs / den)
     big_gamma = ca.mtimes(c_sec, gamma)                           # d alpha_u / d V
     g = ca.vertcat(-big_gamma, -big_gamma, ca.cross(big_gamma, rho_r), -inflow_scale * big_gamma[2])
-    omega = _section_angular_velocity(c_sec, xi, xid, theta_total, syms["theta_dot"])
+    omega = section_rates(xi, xid, theta_total, c_sec, syms["theta_dot"])[0]
     rates = ca.vertcat(xidd[0:3], syms["v0_dot"], syms["w_dot"], syms["lam_dot"])
     alpha_u_dot = (ca.dot(g, rates) - ca.dot(gamma, ca.cross(omega, w_s))
                    - ca.dot(big_gamma, ca.cross(w, rho_dot)))

@@ -478,12 +478,12 @@ def test_station_kinematics_rates_in_closed_form_equal_ad():
 
 
 def test_point_rates_and_virtual_work_in_closed_form_equal_ad():
-    """The point kernel's section kinematics (``blade_dynamics._section_rates``: ``C_dot = C
+    """The point kernel's section kinematics (``blade_dynamics.section_rates``: ``C_dot = C
     [omega]x``, ``C_ddot = C ([omega_dot]x + [omega]x^2)``; ``_pose_virtual_work``: ``X6^T s``
     from ``M = sum_i C e_i x s_i``) equal AD of the pose ``X = [rho0; C e_1; C e_2; C e_3]``
     (``X_dot = X6 xi_dot``, ``X_ddot = d(X6 xi_dot)/d xi xi_dot + X6 xi_ddot``, ``X6^T s``) at
     300 random poses with slopes to 1 rad, to 1e-13 of each quantity's scale."""
-    from helisym.model.blade_dynamics import _E, _pose_virtual_work, _section_rates, local_pose
+    from helisym.model.blade_dynamics import _E, _pose_virtual_work, local_pose, section_rates
 
     xi, xid, xidd = (ca.SX.sym(n, 6) for n in ("xi", "xi_dot", "xi_ddot"))
     r, th = ca.SX.sym("r"), ca.SX.sym("theta")
@@ -494,7 +494,7 @@ def test_point_rates_and_virtual_work_in_closed_form_equal_ad():
     x_dot = ca.mtimes(x6, xid)
     x_ddot = ca.jtimes(x_dot, xi, xid) + ca.mtimes(x6, xidd)
     vw_ad = ca.mtimes(x6.T, ca.vertcat(*s_blocks))
-    omega, omega_dot = _section_rates(xi, xid, xidd, th, c_sec)
+    omega, omega_dot = section_rates(xi, xid, th, c_sec, xi_ddot=xidd)
     c_dot = ca.vertcat(xid[0:3], *[ca.mtimes(c_sec, ca.cross(omega, _E[i])) for i in range(3)])
     c_ddot = ca.vertcat(xidd[0:3], *[ca.mtimes(c_sec, ca.cross(omega_dot, _E[i]) + ca.cross(omega, ca.cross(omega, _E[i])))
                                      for i in range(3)])
