@@ -948,12 +948,14 @@ class _Assembly:
         def dydot_dw(yy, uu, tt, pp, yd):
             r_w, r_z, *factors = partials(yy, uu, tt, pp, yd[z_idx])
             d = ca.solve(r_z[z_idx, :], r_w[z_idx, :], _LINSOL)
-            acc = -ca.mtimes(e_rows, r_w) - ca.mtimes(z_rows, d)
-            if not factors:
-                return acc
-            k1, a_u = factors
-            gain = ca.mtimes(scatter, block_diagonal(k1, 8, k1.size2(), 1))      # (n, n_u N): -S BD(K1)
-            return sum_of_products(acc, [(gain, ca.mtimes(a_u, d))])
+            # -E r_w - Z D (+ the unsteady term), every product accumulated into the pattern of
+            # the whole sum (symbolic.sum_of_products)
+            terms = [(-e_rows, r_w), (-z_rows, d)]
+            if factors:
+                k1, a_u = factors
+                gain = ca.mtimes(scatter, block_diagonal(k1, 8, k1.size2(), 1))      # (n, n_u N): -S BD(K1)
+                terms.append((gain, ca.mtimes(a_u, d)))
+            return sum_of_products(None, terms)
 
         return dydot_dw
 

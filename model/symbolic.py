@@ -40,16 +40,25 @@ def sum_of_products(base, products):
 
     Parameters
     ----------
-    base : MX or SX
-        The first term; its shape is the result's.
+    base : MX or SX, or None
+        The first term; its shape is the result's. None: no first term (the sum starts from zeros
+        of the whole pattern; ``products`` not empty).
     products : iterable of (a, b)
-        Factors with ``a b`` of ``base``'s shape.
+        Factors with ``a b`` of the result's shape.
     """
     products = list(products)
-    pattern = base.sparsity()
+    if base is None:
+        a0, b0 = products[0]
+        pattern = ca.Sparsity(a0.size1(), b0.size2())
+    else:
+        pattern = base.sparsity()
     for a, b in products:
         pattern = pattern.unite(ca.mtimes(a.sparsity(), b.sparsity()))
-    acc = ca.project(base, pattern)
+    if base is None:
+        kind = ca.MX if any(isinstance(x, ca.MX) for pair in products for x in pair) else ca.SX
+        acc = kind.zeros(pattern)
+    else:
+        acc = ca.project(base, pattern)
     for a, b in products:
         acc = ca.mac(a, b, acc)
     return acc

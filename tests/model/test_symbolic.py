@@ -68,7 +68,7 @@ def test_table_2d_orientation():
 def test_sum_of_products_equals_the_plain_sum(kind):
     """``sum_of_products(base, [(a_k, b_k)])`` equals ``base + sum_k a_k b_k`` to round-off, with
     the union of the terms' patterns (no more, no less), for sparse factors whose products reach
-    outside ``base``'s pattern and for a product inside it."""
+    outside ``base``'s pattern and for a product inside it; and without ``base``."""
     from helisym.model.symbolic import sum_of_products
 
     rng = np.random.default_rng(4)
@@ -82,7 +82,12 @@ def test_sum_of_products_equals_the_plain_sum(kind):
     got = sum_of_products(base, [(a1, b1), (a2, b2), (a1, ca.DM(ca.Sparsity.triplet(4, 6, [0], [0]), 2.0))])
     ref = base + ca.mtimes(a1, b1) + ca.mtimes(a2, b2) + 2.0 * ca.mtimes(a1[:, 0], ca.DM(ca.Sparsity.triplet(1, 6, [0], [0]), 1.0))
     assert got.sparsity() == ref.sparsity()
-    fn = ca.Function("f", syms, [got, ref])
+    # without a first term: the sum starts from zeros of the products' union
+    got0 = sum_of_products(None, [(a1, b1), (a2, b2)])
+    ref0 = ca.mtimes(a1, b1) + ca.mtimes(a2, b2)
+    assert got0.sparsity() == ref0.sparsity()
+    fn = ca.Function("f", syms, [got, ref, got0, ref0])
     vals = [rng.normal(size=p.nnz()) for p in pats]
-    g, r = (np.array(ca.DM(v)) for v in fn(*[ca.DM(p.sparsity(), v) for p, v in zip(pats, vals)]))
+    g, r, g0, r0 = (np.array(ca.DM(v)) for v in fn(*[ca.DM(p.sparsity(), v) for p, v in zip(pats, vals)]))
     np.testing.assert_allclose(g, r, rtol=0, atol=1e-14 * np.max(np.abs(r)))
+    np.testing.assert_allclose(g0, r0, rtol=0, atol=1e-14 * np.max(np.abs(r0)))
