@@ -63,7 +63,9 @@ terms ``[V'' q, W'' q, F' q]``; the point kernel (:func:`build_point_kernels`) i
 and the modal expansion is a set of constant matrices (:class:`ModalProjection`): ``xi = B q``
 with ``B = d xi / dq`` (its ``u`` row ``-(G q)^T``), generalized forces ``B^T l``. AD of the
 kernel with respect to ``xi`` (six variables, whatever the number of modes) replaces AD with
-respect to ``q``; the strain energy uses the curvature of the rotation sequence written out.
+respect to ``q``; the strain energy uses the curvature of the rotation sequence written out, and
+the rotation's time rates and the virtual work of the section's moments are written out from the
+section's angular velocity (:func:`section_rates`; the same values as AD, issue #13).
 """
 from __future__ import annotations
 
