@@ -292,9 +292,10 @@ _ALPHA_U_EPS = 1e-3
 
 def _flow_angles(u_t, u_p) -> dict:
     """Section speed, full-circle angle of attack and the unsteady model's ``alpha_u`` from the
-    tangential and normal velocities (module docstring)."""
+    tangential and normal velocities (module docstring), and the smoothed ``|U_T|`` of ``alpha_u``."""
+    abs_u_t = smooth_abs(u_t, _ALPHA_U_EPS)
     return {"speed": ca.sqrt(u_t**2 + u_p**2 + 1e-6), "alpha": ca.atan2(u_p, u_t),
-            "alpha_u": ca.atan2(u_p, smooth_abs(u_t, _ALPHA_U_EPS))}
+            "alpha_u": ca.atan2(u_p, abs_u_t), "abs_u_t": abs_u_t}
 
 
 def _kinematics(big_r: float, syms: dict, r, tw, cut: bool = False):
@@ -332,8 +333,8 @@ def _kinematics(big_r: float, syms: dict, r, tw, cut: bool = False):
     u_t, u_p = -w_s[1], w_s[2]
     flow = _flow_angles(u_t, u_p)
     speed, alpha, alpha_u = flow["speed"], flow["alpha"], flow["alpha_u"]
-    # d alpha_u / d w_s for alpha_u = atan2(u_p, S), S = smooth_abs(u_t) (_flow_angles)
-    s_abs = smooth_abs(u_t, _ALPHA_U_EPS)
+    # d alpha_u / d w_s for alpha_u = atan2(u_p, S), S the smoothed |u_t| (_flow_angles)
+    s_abs = flow["abs_u_t"]
     den = s_abs * s_abs + u_p * u_p
     gamma = ca.vertcat(0, u_p * (u_t / s_abs) / den, s_abs / den)
     big_gamma = ca.mtimes(c_sec, gamma)                           # d alpha_u / d V
@@ -981,8 +982,7 @@ class _Blade:
         pk = self.pk
         kern = pk.affine if affine else pk.loads
         # (pk.affine is specialized to zero xi_ddot rows v..phi: pre() gives them at q_ddot = 0)
-        mapped = unrolled(kern, pk.n_points) if affine else kern.map(pk.n_points, "serial")
-        res = {"P": mapped(**pre["P"]["local"], **pre["P"]["shared"], d=pk.data)}
+        res = {"P": _mapped(kern, pk.n_points, unroll=affine)(**pre["P"]["local"], **pre["P"]["shared"], d=pk.data)}
         sens = affine and self.unsteady
         names = ["L", "alpha", "mach", "c"] + (["L1", "g", "c1"] if sens else [])
         res["A"] = (self.aero_set if affine else self.aero_set_direct)(pre["A"]["shared"], pre["A"]["local"], names)

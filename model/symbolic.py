@@ -55,8 +55,8 @@ def sum_of_products(base, products):
     for a, b in products:
         pattern = pattern.unite(ca.mtimes(a.sparsity(), b.sparsity()))
     if base is None:
-        kind = ca.MX if any(isinstance(x, ca.MX) for pair in products for x in pair) else ca.SX
-        acc = kind.zeros(pattern)
+        kinds = {type(x) for pair in products for x in pair}
+        acc = next((k for k in (ca.MX, ca.SX) if k in kinds), ca.DM).zeros(pattern)
     else:
         acc = ca.project(base, pattern)
     for a, b in products:
